@@ -1,0 +1,111 @@
+"""Helpers for the tools tests: synthetic histories and a fake solver honouring the CLI contract
+`icepd run SCENE [-o DIR] [--set key=value]...` (writes DIR/history.h5 and DIR/run.json)."""
+
+import os
+import stat
+import sys
+import textwrap
+
+import numpy as np
+import h5py
+
+HERE = os.path.dirname(os.path.abspath(__file__))
+SOURCE_DIR = os.environ.get("ICEPD_SOURCE_DIR") or os.path.abspath(os.path.join(HERE, "..", ".."))
+TOOLS = os.path.join(SOURCE_DIR, "tools")
+JOBS = os.path.join(SOURCE_DIR, "jobs")
+PY = "/usr/bin/python3"
+
+BASE_SCENE = """\
+name: ice-cylinder-quick
+lattice: {spacing: 0.01, horizon_factor: 3.015}
+bodies:
+  - name: ice
+    material: ice
+    shape: {type: box, min: [0, 0, 0], max: [1.0, 1.0, 0.06]}
+  - name: pile
+    rigid: true
+    shape: {type: cylinder, base: [-0.026, 0.5, -0.01], axis: z, radius: 0.025, length: 0.08}
+    motion: {velocity: [0.13, 0, 0]}
+time: {dt: 4.66e-6, end_time: 0.5}
+"""
+
+# Fake solver: force = -(MEAN + AMP sin(2 pi f t)) along x with f = v / (RATIO * h), so the
+# analysis must recover delta/h = RATIO; the velocity comes from the --set override.
+FAKE_SOLVER = textwrap.dedent('''\
+    #!/usr/bin/python3
+    import json, os, re, sys, time
+    import numpy as np, h5py
+    RATIO, H, MEAN, AMP = 0.175, 0.06, 1400.0, 600.0
+    a = sys.argv[1:]
+    if not a or a[0] != "run":
+        sys.exit("fake icepd: usage: icepd run SCENE [-o DIR] [--set k=v]...")
+    scene, out, sets, i = a[1], "out", [], 2
+    while i < len(a):
+        if a[i] == "-o": out = a[i + 1]; i += 2
+        elif a[i] == "--set": sets.append(a[i + 1]); i += 2
+        else: sys.exit("fake icepd: unexpected argument " + a[i])
+    if not os.path.isfile(scene): sys.exit("fake icepd: scene %s not found" % scene)
+    v = 0.13
+    for s in sets:
+        k, _, val = s.partition("=")
+        if k.endswith("motion.velocity"):
+            v = float(re.findall(r"[-+0-9.eE]+", val)[0])
+    os.makedirs(out, exist_ok=True)
+    f = v / (RATIO * H)
+    dt = 2e-4
+    t = np.arange(0.0, 2.0, dt)
+    F = -(MEAN + AMP * np.sin(2 * np.pi * f * t))
+    F[t < 0.02] *= t[t < 0.02] / 0.02
+    scene_text = open(scene).read().replace("velocity: [0.13, 0, 0]", "velocity: [%r, 0, 0]" % v)
+    with h5py.File(os.path.join(out, "history.h5"), "w") as h:
+        h["time"] = t
+        h["force/pile"] = np.stack([F, 0 * F, 0 * F], axis=1)
+        h.attrs["scene"] = scene_text
+    if os.environ.get("FAKE_ICEPD_SLEEP"):
+        time.sleep(float(os.environ["FAKE_ICEPD_SLEEP"]))
+    with open(os.path.join(out, "run.json"), "w") as g:
+        json.dump({"scene": scene, "ranks": int(os.environ.get("OMPI_COMM_WORLD_SIZE",
+                   os.environ.get("SLURM_NTASKS", 1))), "steps": t.size, "dt": dt,
+                   "points": 0, "bonds": 0, "wall_time_s": 0.1, "bond_updates_per_s": 0,
+                   "sets": sets}, g)
+    print("fake icepd: wrote", out, "v =", v)
+''')
+FAKE_RATIO, FAKE_H = 0.175, 0.06
+
+
+def write_fake_solver(directory):
+    path = os.path.join(directory, "fake-icepd")
+    with open(path, "w") as f:
+        f.write(FAKE_SOLVER)
+    os.chmod(path, os.stat(path).st_mode | stat.S_IXUSR | stat.S_IXGRP | stat.S_IXOTH)
+    return path
+
+
+def write_history(run_dir, t, force, body="pile", scene_yaml=None, extra=None):
+    os.makedirs(run_dir, exist_ok=True)
+    with h5py.File(os.path.join(run_dir, "history.h5"), "w") as h:
+        h["time"] = np.asarray(t, float)
+        F = np.asarray(force, float)
+        if F.ndim == 1:
+            F = np.stack([F, np.zeros_like(F), np.zeros_like(F)], axis=1)
+        h["force/" + body] = F
+        for k, v in (extra or {}).items():
+            h[k] = v
+    if scene_yaml is not None:
+        with open(os.path.join(run_dir, "scene.yaml"), "w") as f:
+            f.write(scene_yaml)
+
+
+def scene_with(velocity_x, thickness):
+    return BASE_SCENE.replace("velocity: [0.13, 0, 0]", "velocity: [%r, 0, 0]" % velocity_x) \
+                     .replace("max: [1.0, 1.0, 0.06]", "max: [1.0, 1.0, %r]" % thickness)
+
+
+def tool_env(**extra):
+    env = dict(os.environ)
+    env["PYTHONDONTWRITEBYTECODE"] = "1"
+    env.setdefault("OMPI_ALLOW_RUN_AS_ROOT", "1")
+    env.setdefault("OMPI_ALLOW_RUN_AS_ROOT_CONFIRM", "1")
+    env.setdefault("OMPI_MCA_rmaps_base_oversubscribe", "1")
+    env.update({k: str(v) for k, v in extra.items()})
+    return env

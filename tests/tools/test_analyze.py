@@ -1,0 +1,266 @@
+#!/usr/bin/python3
+"""icepd-analyze on synthetic histories of known mean, peak and frequency."""
+import json
+import os
+import subprocess
+import sys
+import tempfile
+import unittest
+
+import numpy as np
+import h5py
+
+import icepd_testlib as lib
+
+sys.path.insert(0, lib.TOOLS)
+from icepd_py import analysis, miniyaml, sceneinfo  # noqa: E402
+
+REQUIRED_KEYS = ["mean_force_N", "peak_force_N", "frequency_Hz", "damage_zone_length_m",
+                 "damage_zone_ratio", "cutoff_Hz", "filter", "crushing_phase",
+                 "crushing_phase_method", "frequency_resolution_Hz", "frequency_uncertainty_Hz",
+                 "frequency_min_considered_Hz", "damage_zone_ratio_uncertainty",
+                 "damage_zone_length_uncertainty_m", "sampling", "velocity_m_s", "thickness_m"]
+
+
+def analyze(run_dir, *args):
+    p = subprocess.run([lib.PY, os.path.join(lib.TOOLS, "icepd-analyze"), run_dir] + list(args),
+                       capture_output=True, text=True, env=lib.tool_env(), timeout=120)
+    return p
+
+
+def is_png(path):
+    with open(path, "rb") as f:
+        return os.path.getsize(path) > 1000 and f.read(8) == b"\x89PNG\r\n\x1a\n"
+
+
+class AnalyzeSynthetic(unittest.TestCase):
+    def setUp(self):
+        self.tmp = tempfile.TemporaryDirectory()
+        self.dir = self.tmp.name
+        self.rng = np.random.default_rng(12345)
+
+    def tearDown(self):
+        self.tmp.cleanup()
+
+    def run_ok(self, run_dir, *args):
+        p = analyze(run_dir, *args)
+        self.assertEqual(p.returncode, 0, "icepd-analyze failed:\n%s\n%s" % (p.stdout, p.stderr))
+        with open(os.path.join(run_dir, "analysis.json")) as f:
+            return json.load(f)
+
+    def test_sine_noise_and_1khz(self):
+        fs, T, f0, mean, amp, v, h = 5000.0, 4.0, 9.7, 1500.0, 500.0, 0.13, 0.06
+        t = np.arange(0, T, 1 / fs)
+        F = mean + amp * np.sin(2 * np.pi * f0 * t) + 300 * np.sin(2 * np.pi * 1000 * t) \
+            + 40 * self.rng.standard_normal(t.size)
+        rd = os.path.join(self.dir, "sine")
+        lib.write_history(rd, t, -F, scene_yaml=lib.scene_with(v, h))
+        r = self.run_ok(rd)
+        for k in REQUIRED_KEYS:
+            self.assertIn(k, r)
+        self.assertEqual(r["filter"]["order"], 4)
+        self.assertIn("butterworth", r["filter"]["type"])
+        self.assertAlmostEqual(r["frequency_resolution_Hz"], 1 / (r["crushing_phase"][1] -
+                                                               r["crushing_phase"][0]), delta=0.01)
+        self.assertLess(abs(r["frequency_Hz"] - f0), r["frequency_resolution_Hz"])
+        self.assertLess(abs(r["mean_force_N"] - mean) / mean, 0.02)
+        # filtered peak: the 1 kHz ripple (300 N) is gone, the 9.7 Hz sine (500 N) is kept
+        self.assertLess(abs(r["peak_force_N"] - (mean + amp)) / (mean + amp), 0.03)
+        self.assertGreater(r["peak_force_raw_N"], mean + amp + 200)
+        # delta = v/f, delta/h, propagated uncertainty
+        self.assertAlmostEqual(r["velocity_m_s"], v)
+        self.assertAlmostEqual(r["thickness_m"], h)
+        self.assertAlmostEqual(r["damage_zone_length_m"], v / r["frequency_Hz"], places=12)
+        self.assertAlmostEqual(r["damage_zone_ratio"], v / r["frequency_Hz"] / h, places=12)
+        self.assertAlmostEqual(r["damage_zone_ratio_uncertainty"],
+                               v * r["frequency_uncertainty_Hz"] / r["frequency_Hz"] ** 2 / h,
+                               places=12)
+        self.assertLess(abs(r["damage_zone_ratio"] - v / f0 / h),
+                        2 * r["damage_zone_ratio_uncertainty"])
+        # figures
+        figs = [os.path.join(rd, p) for p in r["figures"]]
+        names = {os.path.basename(p) for p in figs}
+        self.assertIn("force_history.png", names)
+        self.assertIn("force_spectrum.png", names)
+        for p in figs:
+            self.assertTrue(is_png(p), p)
+        with open(os.path.join(rd, "analysis.csv")) as f:
+            lines = f.read().strip().splitlines()
+        self.assertEqual(len(lines), 2)
+        self.assertIn("mean_force_N", lines[0])
+
+    def test_sawtooth(self):
+        fs, T, f0, lo, hi = 4000.0, 3.0, 6.25, 1000.0, 3000.0
+        t = np.arange(0, T, 1 / fs)
+        F = lo + (hi - lo) * ((t * f0) % 1.0)
+        rd = os.path.join(self.dir, "saw")
+        lib.write_history(rd, t, -F, scene_yaml=lib.scene_with(0.05, 0.06))
+        r = self.run_ok(rd, "--no-figures")
+        self.assertLess(abs(r["frequency_Hz"] - f0), r["frequency_resolution_Hz"])
+        self.assertLess(abs(r["mean_force_N"] - (lo + hi) / 2) / ((lo + hi) / 2), 0.03)
+        self.assertLess(abs(r["peak_force_N"] - hi) / hi, 0.08)
+        # sampled sawtooth tops out one sample below hi: hi - (hi - lo) f0 / fs
+        self.assertAlmostEqual(r["peak_force_raw_N"], hi - (hi - lo) * f0 / fs, delta=1e-6 * hi)
+        self.assertEqual(r["figures"], [])
+
+    def test_nonuniform_sampling_is_resampled(self):
+        fs, T, f0 = 3000.0, 3.0, 12.0
+        t = np.arange(0, T, 1 / fs)
+        t = t + self.rng.uniform(-0.3, 0.3, t.size) / fs
+        t.sort()
+        F = 2000 + 700 * np.sin(2 * np.pi * f0 * t)
+        rd = os.path.join(self.dir, "jitter")
+        lib.write_history(rd, t, -F, scene_yaml=lib.scene_with(0.21, 0.06))
+        r = self.run_ok(rd, "--no-figures")
+        self.assertTrue(r["sampling"]["resampled"])
+        self.assertIn("interpolation", r["sampling"]["method"])
+        self.assertLess(abs(r["frequency_Hz"] - f0), r["frequency_resolution_Hz"])
+
+    def test_component_and_flags_without_scene(self):
+        fs, T, f0 = 2000.0, 2.0, 15.0
+        t = np.arange(0, T, 1 / fs)
+        F = np.zeros((t.size, 3))
+        F[:, 1] = 900 + 300 * np.sin(2 * np.pi * f0 * t)
+        rd = os.path.join(self.dir, "noscene")
+        lib.write_history(rd, t, F)
+        p = analyze(rd, "--component", "y", "--no-figures")
+        self.assertNotEqual(p.returncode, 0)
+        self.assertIn("--velocity", p.stderr)
+        self.assertIn("--thickness", p.stderr)
+        r = self.run_ok(rd, "--component", "y", "--velocity", "0.5", "--thickness", "0.1",
+                        "--no-figures")
+        self.assertLess(abs(r["frequency_Hz"] - f0), r["frequency_resolution_Hz"])
+        self.assertAlmostEqual(r["damage_zone_ratio"], 0.5 / r["frequency_Hz"] / 0.1, places=12)
+        self.assertAlmostEqual(r["mean_force_N"], 900, delta=20)
+
+    def test_manual_crushing_window(self):
+        fs = 2000.0
+        t = np.arange(0, 3.0, 1 / fs)
+        F = np.where(t < 1.0, 100.0, 1000 + 200 * np.sin(2 * np.pi * 20 * t))
+        rd = os.path.join(self.dir, "window")
+        lib.write_history(rd, t, -F, scene_yaml=lib.scene_with(0.13, 0.06))
+        r = self.run_ok(rd, "--no-figures", "--crushing-start", "1.2")
+        self.assertAlmostEqual(r["crushing_phase"][0], 1.2, places=3)
+        self.assertIn("--crushing-start", r["crushing_phase_method"])
+        self.assertAlmostEqual(r["mean_force_N"], 1000, delta=15)
+
+    def test_field_top_views(self):
+        t = np.arange(0, 1.0, 1e-3)
+        rd = os.path.join(self.dir, "fields")
+        lib.write_history(rd, t, -(1000 + 100 * np.sin(2 * np.pi * 30 * t)),
+                          scene_yaml=lib.scene_with(0.13, 0.06))
+        x = self.rng.uniform(0, 1, (3000, 3))
+        with h5py.File(os.path.join(rd, "fields.h5"), "w") as f:
+            for k in range(6):
+                g = f.create_group("step_%08d" % (k * 100))
+                g.attrs["time"], g.attrs["step"] = k * 0.1, k * 100
+                g["position"], g["displacement"] = x, 0.01 * k * np.ones_like(x)
+                g["damage"] = np.clip(1 - x[:, 0] * 3 + 0.1 * k, 0, 1)
+                g["von_mises_stress"] = 1e6 * x[:, 1]
+        r = self.run_ok(rd)
+        dmg = sorted(p for p in r["figures"] if "damage_step" in p)
+        vm = sorted(p for p in r["figures"] if "von_mises" in p)
+        self.assertEqual(len(dmg), 4)
+        self.assertEqual(len(vm), 4)
+        self.assertTrue(dmg[-1].endswith("damage_step00000500.png"))
+        for p in dmg + vm:
+            self.assertTrue(is_png(os.path.join(rd, p)))
+        r = self.run_ok(rd, "--field-steps", "100")
+        self.assertEqual(len([p for p in r["figures"] if "_step" in p]), 2)
+        p = analyze(rd, "--field-steps", "123")
+        self.assertNotEqual(p.returncode, 0)
+        self.assertIn("123", p.stderr)
+
+
+class AnalyzeErrors(unittest.TestCase):
+    def setUp(self):
+        self.tmp = tempfile.TemporaryDirectory()
+
+    def tearDown(self):
+        self.tmp.cleanup()
+
+    def test_missing_history(self):
+        p = analyze(self.tmp.name)
+        self.assertNotEqual(p.returncode, 0)
+        self.assertIn("history.h5", p.stderr)
+        self.assertFalse(os.path.exists(os.path.join(self.tmp.name, "analysis.json")))
+
+    def test_missing_run_dir(self):
+        p = analyze(os.path.join(self.tmp.name, "nope"))
+        self.assertNotEqual(p.returncode, 0)
+        self.assertIn("nope", p.stderr)
+
+    def test_missing_force_group(self):
+        with h5py.File(os.path.join(self.tmp.name, "history.h5"), "w") as f:
+            f["time"] = np.arange(100) * 1e-3
+        p = analyze(self.tmp.name)
+        self.assertNotEqual(p.returncode, 0)
+        self.assertIn("history.h5", p.stderr)
+        self.assertIn("'force'", p.stderr)
+
+    def test_missing_time(self):
+        with h5py.File(os.path.join(self.tmp.name, "history.h5"), "w") as f:
+            f["force/pile"] = np.zeros((100, 3))
+        p = analyze(self.tmp.name)
+        self.assertNotEqual(p.returncode, 0)
+        self.assertIn("'time'", p.stderr)
+
+
+class FilterAndReaders(unittest.TestCase):
+    def test_lowpass_removes_1khz(self):
+        fs = 20000.0
+        t = np.arange(0, 1.0, 1 / fs)
+        lo = np.sin(2 * np.pi * 20 * t)
+        hi = np.sin(2 * np.pi * 1000 * t)
+        y, desc = analysis.lowpass(lo + hi, fs, 150.0)
+        self.assertEqual(desc["order"], 4)
+        core = slice(2000, -2000)
+        a_hi = abs(np.dot(y[core], hi[core])) / np.dot(hi[core], hi[core])
+        a_lo = np.dot(y[core], lo[core]) / np.dot(lo[core], lo[core])
+        self.assertLess(a_hi, 1e-3)          # 1 kHz amplitude ratio
+        self.assertAlmostEqual(a_lo, 1.0, delta=0.01)
+        # zero phase: the 20 Hz component is not shifted
+        self.assertLess(np.max(np.abs(y[core] - lo[core])), 0.01)
+
+    def test_parabolic_peak_is_sub_bin(self):
+        fs, n, f0 = 1000.0, 1000, 10.37
+        t = np.arange(n) / fs
+        f, amp = analysis.spectrum(np.sin(2 * np.pi * f0 * t), fs)
+        fi, fb, _, _ = analysis.spectral_peak(f, amp, 2.0, 100.0)
+        self.assertLess(abs(fi - f0), abs(fb - f0) + 1e-12)
+        self.assertLess(abs(fi - f0), 0.1)
+
+    def test_miniyaml_block_style(self):
+        text = """
+bodies:
+  - name: ice   # the sheet
+    shape:
+      type: box
+      min: [0, 0, -0.01]
+      max:
+        - 1.0
+        - 1.0
+        - 0.05
+  -
+    name: pile
+    rigid: true
+    motion:
+      velocity: [0.21,
+                 0, 0]
+"""
+        info = sceneinfo.from_text(text, "t.yaml")
+        self.assertIsNone(info.error)
+        self.assertAlmostEqual(info.thickness, 0.06)
+        self.assertEqual(info.velocity, [0.21, 0.0, 0.0])
+        self.assertEqual(info.moving_body, "pile")
+        self.assertEqual(miniyaml.loads("a: {b: [1, 2.5e-3, x], c: 'q: r'}"),
+                         {"a": {"b": [1, 2.5e-3, "x"], "c": "q: r"}})
+
+    def test_scene_without_needed_keys(self):
+        info = sceneinfo.from_text("bodies:\n  - name: ice\n", "t.yaml")
+        self.assertIn("velocity", info.error)
+        self.assertIn("thickness", info.error)
+
+
+if __name__ == "__main__":
+    unittest.main()
