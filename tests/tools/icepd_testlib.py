@@ -109,3 +109,8 @@ def tool_env(**extra):
     env.setdefault("OMPI_MCA_rmaps_base_oversubscribe", "1")
     env.update({k: str(v) for k, v in extra.items()})
     return env
+
+
+def read_text(path):
+    with open(path) as f:
+        return f.read()
