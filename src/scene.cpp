@@ -486,7 +486,9 @@ public:
       std::string best;
       std::size_t best_d = 3;
       for (const auto& cand : keys) {
-        std::size_t d = edit_distance(k, cand);
+        // A typo (small edit distance) or a shortened/extended name ("horizon").
+        const bool prefix = k.size() >= 3 && (cand.rfind(k, 0) == 0 || k.rfind(cand, 0) == 0);
+        std::size_t d = prefix ? 1 : edit_distance(k, cand);
         if (d < best_d) best_d = d, best = cand;
       }
       if (!best.empty()) msg += " (did you mean '" + best + "'?)";

@@ -1,0 +1,3 @@
+# expect: :2: expected a map of scene keys
+- name: corpus
+- lattice: 1

@@ -1,0 +1,12 @@
+# expect: :4: key 'materials': expected a map from material name to material, found a list
+name: corpus
+lattice: {spacing: 0.01, horizon_factor: 3}
+materials: [ice]
+bodies:
+  - name: ice
+    material: ice
+    shape: {type: box, min: [0, 0, 0], max: [0.1, 0.1, 0.05]}
+  - name: pile
+    rigid: true
+    shape: {type: cylinder, base: [0.2, 0.05, 0], axis: z, radius: 0.02, length: 0.1}
+time: {steps: 10}
