@@ -1,0 +1,88 @@
+cmake_minimum_required(VERSION 3.20)
+project(icepd VERSION 0.1.0 LANGUAGES C CXX)
+
+set(CMAKE_CXX_STANDARD 20)
+set(CMAKE_CXX_STANDARD_REQUIRED ON)
+set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
+if(NOT CMAKE_BUILD_TYPE)
+  set(CMAKE_BUILD_TYPE Release CACHE STRING "Build type" FORCE)
+endif()
+
+option(ICEPD_SANITIZE "Build with AddressSanitizer and UndefinedBehaviorSanitizer" OFF)
+option(ICEPD_NATIVE "Optimise for the build machine's CPU (-march=native)" ON)
+option(ICEPD_TESTS "Build the test suite" ON)
+option(ICEPD_BENCHMARKS "Build the Google Benchmark micro-benchmarks" ON)
+
+# Each dependency names the Debian package that provides it, so a failed configure says
+# what to install (tools/setup installs all of them).
+function(icepd_require found what package)
+  if(NOT ${found})
+    message(FATAL_ERROR "icepd: ${what} not found. Install the Debian package '${package}' "
+                        "(or run tools/setup, which installs everything icepd needs).")
+  endif()
+endfunction()
+
+find_package(MPI COMPONENTS C CXX)
+icepd_require(MPI_FOUND "MPI (Open MPI)" "libopenmpi-dev openmpi-bin")
+
+find_package(PkgConfig)
+icepd_require(PKG_CONFIG_FOUND "pkg-config" "pkg-config")
+pkg_check_modules(PETSC IMPORTED_TARGET PETSc)
+icepd_require(PETSC_FOUND "PETSc (pkg-config module PETSc)" "petsc-dev")
+pkg_check_modules(YAMLCPP IMPORTED_TARGET yaml-cpp)
+icepd_require(YAMLCPP_FOUND "yaml-cpp" "libyaml-cpp-dev")
+
+find_path(METIS_INCLUDE_DIR metis.h)
+find_library(METIS_LIBRARY metis)
+if(METIS_INCLUDE_DIR AND METIS_LIBRARY)
+  set(METIS_OK TRUE)
+endif()
+icepd_require(METIS_OK "METIS" "libmetis-dev")
+
+set(HDF5_PREFER_PARALLEL TRUE)
+find_package(HDF5 COMPONENTS C)
+icepd_require(HDF5_FOUND "HDF5" "libhdf5-openmpi-dev")
+if(NOT HDF5_IS_PARALLEL)
+  message(FATAL_ERROR "icepd: HDF5 was found but is not the parallel build. Install the Debian "
+                      "package 'libhdf5-openmpi-dev'.")
+endif()
+
+find_package(Eigen3 3.3 NO_MODULE)
+icepd_require(Eigen3_FOUND "Eigen3" "libeigen3-dev")
+
+set(ICEPD_WARNINGS -Wall -Wextra -Wpedantic -Wshadow -Wconversion -Wno-sign-conversion)
+set(ICEPD_OPT)
+if(ICEPD_NATIVE)
+  list(APPEND ICEPD_OPT -march=native)
+endif()
+set(ICEPD_SAN)
+if(ICEPD_SANITIZE)
+  set(ICEPD_SAN -fsanitize=address,undefined -fno-omit-frame-pointer -fno-sanitize-recover=undefined)
+  add_compile_options(${ICEPD_SAN})
+  add_link_options(${ICEPD_SAN})
+endif()
+
+configure_file(include/icepd/version.hpp.in ${CMAKE_BINARY_DIR}/generated/icepd/version.hpp)
+
+file(GLOB ICEPD_CORE_SOURCES CONFIGURE_DEPENDS ${CMAKE_SOURCE_DIR}/src/*.cpp)
+list(REMOVE_ITEM ICEPD_CORE_SOURCES ${CMAKE_SOURCE_DIR}/src/main.cpp)
+add_library(icepd_core STATIC ${ICEPD_CORE_SOURCES})
+target_include_directories(icepd_core PUBLIC ${CMAKE_SOURCE_DIR}/include
+                                             ${CMAKE_BINARY_DIR}/generated)
+target_include_directories(icepd_core SYSTEM PUBLIC ${METIS_INCLUDE_DIR} ${HDF5_INCLUDE_DIRS})
+target_link_libraries(icepd_core PUBLIC MPI::MPI_CXX PkgConfig::PETSC PkgConfig::YAMLCPP
+                                        ${METIS_LIBRARY} ${HDF5_C_LIBRARIES} Eigen3::Eigen)
+target_compile_options(icepd_core PRIVATE ${ICEPD_WARNINGS} ${ICEPD_OPT})
+target_compile_options(icepd_core PUBLIC $<$<CONFIG:Release>:-O3>)
+
+add_executable(icepd src/main.cpp)
+target_link_libraries(icepd PRIVATE icepd_core)
+target_compile_options(icepd PRIVATE ${ICEPD_WARNINGS})
+
+if(ICEPD_TESTS)
+  enable_testing()
+  add_subdirectory(tests)
+endif()
+if(ICEPD_BENCHMARKS)
+  add_subdirectory(tests/benchmarks)
+endif()

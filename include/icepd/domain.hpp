@@ -1,0 +1,81 @@
+// Domain: what one rank holds of the discretized scene after partitioning. Owned points are
+// numbered 0..n_owned-1 (PETSc numbering: petsc_first + local index), ordered along a Morton
+// curve for locality; ghosts follow as n_owned..n_local-1, sorted by scene id. This is exactly
+// the local form of a PETSc ghosted Vec. Bonds of owned points are CSR with 32-bit local
+// neighbour indices, each family sorted by the neighbours' scene ids (the fixed summation
+// order that makes results independent of the partition).
+#pragma once
+
+#include "icepd/discretization.hpp"
+#include "icepd/partition.hpp"
+#include "icepd/scene.hpp"
+
+#include <petscao.h>
+#include <petscvec.h>
+
+#include <cstdint>
+#include <map>
+#include <vector>
+
+namespace icepd {
+
+class Domain {
+public:
+  // Collective. extra_ghosts: scene ids every rank must hold as ghosts if not owned (the
+  // points of rigid bodies, needed by the contact pass).
+  Domain(MPI_Comm comm, const Scene& scene, const PointCloud& cloud, const std::vector<int>& owner,
+         const std::vector<long>& extra_ghosts);
+  ~Domain();
+  Domain(const Domain&) = delete;
+  Domain& operator=(const Domain&) = delete;
+
+  MPI_Comm comm = MPI_COMM_NULL;
+  int rank = 0, ranks = 1;
+  long n_global = 0;
+  long n_owned = 0, n_ghost = 0;
+  long petsc_first = 0;
+  long n_local() const { return n_owned + n_ghost; }
+
+  // Per local point (owned then ghost).
+  std::vector<long> scene_id;
+  std::vector<double> x; // 3 per point, reference position
+  std::vector<int> body;
+  std::vector<double> volume;
+
+  // Bonds of owned points.
+  std::vector<long> bond_offset;           // n_owned + 1
+  std::vector<std::int32_t> bond_neighbor; // local index of the other end
+  std::vector<double> bond_length;         // |xi| (m)
+  std::vector<std::uint8_t> bond_intact;   // 1 = intact, 0 = broken (irreversible)
+  long n_bonds() const { return static_cast<long>(bond_neighbor.size()); }
+  long global_bonds() const; // collective
+
+  // Damage per owned point: broken fraction of its initial family (0 for empty families).
+  void damage(std::vector<double>& out) const;
+
+  // Vec with block size bs, n_owned blocks here, ghosts for this rank's ghost points.
+  Vec make_ghosted(int bs) const;
+  // Plain (unghosted) Vec with the same parallel layout.
+  Vec make_global(int bs) const;
+  // Natural (scene-id) order block of this rank, for output and checkpoints.
+  long natural_first = 0, natural_rows = 0;
+  // Scatter a PETSc-ordered Vec of block size bs into a natural-ordered Vec (created here on
+  // first use, size natural_rows*bs) and return it (owned by the Domain; do not destroy).
+  Vec to_natural(Vec petsc_ordered, int bs);
+  // Reverse: natural-ordered values (natural_rows*bs) into a PETSc-ordered Vec.
+  void from_natural(const double* natural_values, int bs, Vec petsc_ordered);
+  AO ao = nullptr; // scene id (application) <-> PETSc point index
+
+  const std::vector<PetscInt>& ghost_points() const { return ghost_petsc_; }
+
+private:
+  std::vector<PetscInt> ghost_petsc_;
+  struct NaturalScatter {
+    Vec natural = nullptr;
+    VecScatter scatter = nullptr;
+  };
+  std::map<int, NaturalScatter> natural_;
+  NaturalScatter& natural_scatter(int bs, Vec like);
+};
+
+} // namespace icepd

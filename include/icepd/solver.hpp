@@ -1,0 +1,116 @@
+// Solver: owns the distributed state of one run (PETSc Vecs, TS) and the active force terms
+// (the Plan), steps it with TSBASICSYMPLECTIC, samples the history and writes the outputs.
+#pragma once
+
+#include "icepd/discretization.hpp"
+#include "icepd/domain.hpp"
+#include "icepd/forces.hpp"
+#include "icepd/partition.hpp"
+#include "icepd/scene.hpp"
+
+#include <petscts.h>
+
+#include <iosfwd>
+#include <map>
+#include <memory>
+#include <string>
+#include <vector>
+
+namespace icepd {
+
+struct RunOptions {
+  std::string output_dir; // empty = no output (tests)
+  bool overwrite = false; // replace a previous run in output_dir
+  bool quiet = false;     // no progress lines
+};
+
+struct RunResult {
+  long steps = 0;
+  double time = 0.0;
+  double wall_time_s = 0.0;
+  double bond_updates_per_s = 0.0;
+};
+
+// A prescribed velocity (fixed points, velocity BCs and rigid bodies): v(t) ramps linearly
+// from 0 to velocity over ramp_time, or is velocity from the start.
+struct Prescribed {
+  Vec3 velocity{};
+  double ramp_time = 0.0;
+};
+
+class Solver {
+public:
+  // Collective: discretize, partition, build families, ghosts, state and the Plan.
+  Solver(MPI_Comm comm, const Scene& scene);
+  ~Solver();
+  Solver(const Solver&) = delete;
+  Solver& operator=(const Solver&) = delete;
+
+  // The Plan and the numbers `icepd check` prints (collective; rank 0 prints).
+  void report(std::ostream& out) const;
+  // Step to the end (scene time settings, capped by -ts_max_steps / -ts_max_time).
+  RunResult run(const RunOptions& options);
+  // Advance exactly n steps without output (tests, benchmarks).
+  void advance(long n);
+
+  const Scene& scene() const { return scene_; }
+  Domain& domain() { return *domain_; }
+  const PointCloud& cloud() const { return cloud_; }
+  double dt() const { return dt_; }
+  const std::map<std::string, double>& dt_limits() const { return dt_limits_; }
+  const std::string& dt_governing_term() const { return dt_governing_; }
+  const std::vector<std::unique_ptr<ForceTerm>>& terms() const { return terms_; }
+
+  // Owned-point state in PETSc (local) order: 3 values per owned point.
+  const double* displacement() const;
+  const double* velocity() const;
+  void restore_state() const;
+  // Gather a per-point field (u, v: 3 comps; damage: 1) into scene-id order on every rank
+  // (for tests on small scenes; O(N) per rank).
+  std::vector<double> gather_natural(const std::string& field);
+  // Energies of the current state, reduced over ranks (J).
+  double kinetic_energy() const;
+  double strain_energy();
+  // Force on each rigid body from the last force evaluation (N, 3 per body), reduced.
+  std::vector<double> body_forces() const;
+
+  // RHS pieces (public for the PETSc callbacks).
+  void compute_acceleration(double time, Vec q, Vec accel, bool want_energy);
+  long force_evaluations = 0;
+  double last_energy = 0.0;
+
+private:
+  void build_terms();
+  void choose_dt();
+  void setup_ts();
+  void set_initial_state();
+  void local_field(const std::string& name, std::vector<double>& values) const;
+
+  MPI_Comm comm_;
+  int rank_ = 0, ranks_ = 1;
+  Scene scene_;
+  PointCloud cloud_;
+  PartitionStats partition_stats_;
+  std::unique_ptr<Domain> domain_;
+  std::vector<std::unique_ptr<ForceTerm>> terms_;
+  std::vector<int> prescribed_of_; // per owned point: index into prescribed_ or -1
+  std::vector<Prescribed> prescribed_;
+  std::vector<double> density_; // per owned point (kg/m^3); rigid points 0
+  std::vector<double> force_;   // 3 per owned point, work array
+  std::map<std::string, double> dt_limits_;
+  std::string dt_governing_;
+  double dt_ = 0.0;
+  long planned_steps_ = 0;
+
+  Vec X_ = nullptr;       // TS solution [u | v] per rank
+  Vec u_ghost_ = nullptr; // displacement with ghosts
+  IS is_u_ = nullptr, is_v_ = nullptr;
+  TS ts_ = nullptr;
+  mutable Vec u_view_ = nullptr, v_view_ = nullptr;
+  mutable const double* u_array_ = nullptr;
+  mutable const double* v_array_ = nullptr;
+
+  friend struct RunMonitor;
+};
+
+} // namespace icepd

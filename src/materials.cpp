@@ -1,0 +1,21 @@
+#include "icepd/forces.hpp"
+#include "icepd/pmb.hpp"
+
+#include <stdexcept>
+
+namespace icepd {
+
+std::unique_ptr<ForceTerm> make_material_term(const Scene& scene, Domain& domain, std::size_t m) {
+  const Material& mat = scene.materials[m];
+  switch (mat.model) {
+  case ModelKind::PMB:
+    return std::make_unique<PmbTerm>(scene, domain, m);
+  case ModelKind::LPS:
+  case ModelKind::Correspondence:
+    break;
+  }
+  scene.fail("materials." + mat.name + ".model",
+             "expected a model this build implements (pmb), found a model not built yet");
+}
+
+} // namespace icepd

@@ -1,0 +1,49 @@
+find_package(GTest)
+if(NOT GTest_FOUND)
+  message(FATAL_ERROR "icepd: GoogleTest not found. Install the Debian package 'libgtest-dev'.")
+endif()
+
+# MPI launcher as the user runs it; root and oversubscription need explicit flags in Open MPI.
+set(ICEPD_MPIEXEC ${MPIEXEC_EXECUTABLE} --oversubscribe)
+set(ICEPD_TEST_ENV "OMPI_ALLOW_RUN_AS_ROOT=1;OMPI_ALLOW_RUN_AS_ROOT_CONFIRM=1;OMPI_MCA_rmaps_base_oversubscribe=1")
+
+# Python interpreter that has Debian's numpy/scipy/h5py/matplotlib (not a pyenv shim).
+find_program(ICEPD_PYTHON NAMES python3 PATHS /usr/bin NO_DEFAULT_PATH)
+
+# Unit tests: one GoogleTest binary, run on one rank.
+file(GLOB UNIT_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/unit/*.cpp)
+if(UNIT_SOURCES)
+  add_executable(icepd_unit ${UNIT_SOURCES} ${CMAKE_CURRENT_SOURCE_DIR}/support/mpi_main.cpp)
+  target_link_libraries(icepd_unit PRIVATE icepd_core GTest::gtest)
+  target_include_directories(icepd_unit PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/support)
+  target_compile_definitions(icepd_unit PRIVATE ICEPD_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
+  add_test(NAME unit COMMAND ${ICEPD_MPIEXEC} -n 1 $<TARGET_FILE:icepd_unit>)
+  set_tests_properties(unit PROPERTIES ENVIRONMENT "${ICEPD_TEST_ENV}")
+endif()
+
+# MPI tests: one GoogleTest binary run on 1, 2 and 3 ranks; tests that compare across rank
+# counts live in tests/verification (scripts that run the icepd binary).
+file(GLOB MPI_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/mpi/*.cpp)
+if(MPI_SOURCES)
+  add_executable(icepd_mpi ${MPI_SOURCES} ${CMAKE_CURRENT_SOURCE_DIR}/support/mpi_main.cpp)
+  target_link_libraries(icepd_mpi PRIVATE icepd_core GTest::gtest)
+  target_include_directories(icepd_mpi PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/support)
+  target_compile_definitions(icepd_mpi PRIVATE ICEPD_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
+  foreach(n 1 2 3)
+    add_test(NAME mpi_np${n} COMMAND ${ICEPD_MPIEXEC} -n ${n} $<TARGET_FILE:icepd_mpi>)
+    set_tests_properties(mpi_np${n} PROPERTIES ENVIRONMENT "${ICEPD_TEST_ENV}" PROCESSORS ${n})
+  endforeach()
+endif()
+
+# Script tests (Python, stdlib unittest + Debian's numpy/h5py): each tests/**/test_*.py is one
+# ctest test. They find the binary and launcher through the environment.
+file(GLOB_RECURSE PY_TESTS CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/test_*.py)
+foreach(script ${PY_TESTS})
+  get_filename_component(tname ${script} NAME_WE)
+  get_filename_component(tdir ${script} DIRECTORY)
+  get_filename_component(tgroup ${tdir} NAME)
+  add_test(NAME ${tgroup}/${tname} COMMAND ${ICEPD_PYTHON} -m unittest -v ${tname}
+           WORKING_DIRECTORY ${tdir})
+  set_tests_properties(${tgroup}/${tname} PROPERTIES ENVIRONMENT
+    "${ICEPD_TEST_ENV};ICEPD_BIN=$<TARGET_FILE:icepd>;ICEPD_MPIEXEC=${MPIEXEC_EXECUTABLE};ICEPD_SOURCE_DIR=${CMAKE_SOURCE_DIR};PYTHONPATH=${CMAKE_SOURCE_DIR}/tools:${CMAKE_SOURCE_DIR}/tests/support;PYTHONDONTWRITEBYTECODE=1")
+endforeach()
