@@ -171,6 +171,39 @@ class AnalyzeSynthetic(unittest.TestCase):
         self.assertNotEqual(p.returncode, 0)
         self.assertIn("123", p.stderr)
 
+    def test_fields_with_shared_position_as_the_solver_writes(self):
+        # icepd writes /position and /body (attr 'bodies' = names) once, snapshots hold the rest
+        t = np.arange(0, 1.0, 1e-3)
+        rd = os.path.join(self.dir, "shared")
+        lib.write_history(rd, t, -(1000 + 100 * np.sin(2 * np.pi * 30 * t)),
+                          scene_yaml=lib.scene_with(0.13, 0.06))
+        x = self.rng.uniform(0, 1, (500, 3))
+        body = (x[:, 0] < 0.1).astype(np.int32)
+        with h5py.File(os.path.join(rd, "fields.h5"), "w") as f:
+            f["position"] = x
+            f["body"] = body
+            f["body"].attrs["bodies"] = np.array(["ice", "pile"], dtype=h5py.string_dtype())
+            for k in (10, 20):
+                g = f.create_group("step_%08d" % k)
+                g.attrs["time"], g.attrs["step"] = k * 1e-3, k
+                g["displacement"] = np.zeros_like(x)
+                g["damage"] = x[:, 1]
+        r = self.run_ok(rd)
+        self.assertEqual(sorted(p for p in r["figures"] if "_step" in p),
+                         ["figures/damage_step00000010.png", "figures/damage_step00000020.png"])
+        self.assertTrue(any("von_mises_stress missing" in n for n in r["notes"]))
+
+    def test_constant_force_is_an_error(self):
+        t = np.arange(0, 1.0, 1e-3)
+        rd = os.path.join(self.dir, "const")
+        lib.write_history(rd, t, np.zeros_like(t), scene_yaml=lib.scene_with(0.13, 0.06))
+        p = analyze(rd, "--crushing-start", "0")
+        self.assertNotEqual(p.returncode, 0)
+        self.assertIn("constant", p.stderr)
+        p = analyze(rd)
+        self.assertNotEqual(p.returncode, 0)
+        self.assertIn("never positive", p.stderr)
+
 
 class AnalyzeErrors(unittest.TestCase):
     def setUp(self):

@@ -205,8 +205,10 @@ def analyze(run_dir, opts=None):
     peak_all = float(np.max(yf))
     if start == "auto":
         if peak_all <= 0:
-            raise ToolError("filtered force never becomes positive; cannot detect the crushing "
-                            "phase automatically (give --crushing-start T)")
+            raise ToolError("%s: force on '%s' (%s) is never positive (max of the filtered "
+                            "force %.3g N): no contact yet? cannot detect the crushing phase "
+                            "automatically (give --crushing-start T)"
+                            % (h.path, body, comp_desc, peak_all))
         i0 = int(np.argmax(yf >= opts.threshold_fraction * peak_all))
         t0 = float(t[i0])
         how = ("auto: first time the filtered force reaches %.3g x its peak (%.6g N)"
@@ -229,6 +231,10 @@ def analyze(run_dir, opts=None):
 
     # 6. spectrum
     sig = yfw if opts.spectrum_of == "filtered" else yw
+    if not np.ptp(sig) > 1e-12 * max(1.0, float(np.max(np.abs(sig)))):
+        raise ToolError("%s: force on '%s' is constant (%.6g N) in the crushing phase "
+                        "[%.6g, %.6g] s: no force cycles to analyse"
+                        % (h.path, body, float(sig[0]), t0, t1))
     f, amp = spectrum(sig, fs)
     df = float(f[1] - f[0])
     fmin = opts.min_frequency if opts.min_frequency is not None else 2.0 * df

@@ -85,10 +85,10 @@ def run(argv=None):
         os.makedirs(fdir, exist_ok=True)
         figs.append(figures.force_history(result, arrays, os.path.join(fdir, "force_history.png")))
         figs.append(figures.force_spectrum(result, arrays, os.path.join(fdir, "force_spectrum.png")))
-        # solver body ids follow the scene's body order
-        rigid_ids = [i for i, r in enumerate(result["scene"].get("rigid_flags") or []) if r]
         try:
-            fl, notes = figures.field_top_views(run_dir, fdir, a.field_steps, rigid_ids)
+            fl, notes = figures.field_top_views(run_dir, fdir, a.field_steps,
+                                                result["scene"].get("body_names"),
+                                                result["scene"].get("rigid_flags"))
         except ValueError as exc:
             raise ToolError(str(exc))
         figs += fl

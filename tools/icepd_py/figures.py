@@ -95,8 +95,23 @@ def choose_steps(groups, spec, count=4):
     return want
 
 
-def field_top_views(run_dir, out_dir, spec=None, rigid_ids=()):
-    """Top views (x-y scatter of current positions) of damage and von Mises stress."""
+def _rigid_ids(f, body_ds, scene_names, scene_rigid):
+    """Body ids of rigid bodies: names from the 'bodies' attribute (of the body dataset or the
+    file) mapped through the scene's rigid flags; else the scene's body order."""
+    rigid_by_name = dict(zip(scene_names or [], scene_rigid or []))
+    names = None
+    for holder in ((body_ds.attrs if body_ds is not None else {}), f.attrs):
+        if "bodies" in holder:
+            names = [n.decode() if isinstance(n, bytes) else str(n) for n in holder["bodies"]]
+            break
+    if names is not None and rigid_by_name:
+        return [i for i, n in enumerate(names) if rigid_by_name.get(n)]
+    return [i for i, r in enumerate(scene_rigid or []) if r]
+
+
+def field_top_views(run_dir, out_dir, spec=None, scene_names=None, scene_rigid=None):
+    """Top views (x-y scatter of current positions) of damage and von Mises stress.
+    position and body may be per snapshot or once at the file root (shared by snapshots)."""
     path = os.path.join(run_dir, "fields.h5")
     written, notes = [], []
     if not os.path.isfile(path):
@@ -106,13 +121,18 @@ def field_top_views(run_dir, out_dir, spec=None, rigid_ids=()):
     with h5py.File(path, "r") as f:
         for g in steps:
             grp = f[g]
-            if "position" not in grp:
-                notes.append("%s: %s/position missing" % (path, g))
+            pos = grp["position"] if "position" in grp else f.get("position")
+            if not isinstance(pos, h5py.Dataset):
+                notes.append("%s: no dataset %s/position or /position, snapshot skipped"
+                             % (path, g))
                 continue
-            x = np.asarray(grp["position"][...], dtype=float)
+            x = np.asarray(pos[...], dtype=float)
             if "displacement" in grp:
                 x = x + np.asarray(grp["displacement"][...], dtype=float)
-            body = np.asarray(grp["body"][...]) if "body" in grp else None
+            body_ds = grp["body"] if "body" in grp else f.get("body")
+            body_ds = body_ds if isinstance(body_ds, h5py.Dataset) else None
+            body = np.asarray(body_ds[...]) if body_ds is not None else None
+            rigid_ids = _rigid_ids(f, body_ds, scene_names, scene_rigid)
             tval = grp.attrs.get("time")
             step = int(grp.attrs.get("step", int(g[5:])))
             for key, label, cmap in (("damage", "damage (-)", "jet"),
@@ -121,18 +141,25 @@ def field_top_views(run_dir, out_dir, spec=None, rigid_ids=()):
                     notes.append("%s: %s/%s missing, figure skipped" % (path, g, key))
                     continue
                 val = np.asarray(grp[key][...], dtype=float)
+                if val.shape[0] != x.shape[0]:
+                    notes.append("%s: %s/%s has %d values for %d points, skipped"
+                                 % (path, g, key, val.shape[0], x.shape[0]))
+                    continue
                 if key == "von_mises_stress":
                     val = val / 1e6
                 fig, ax = plt.subplots(figsize=(6.5, 5.5))
                 mask = np.ones(val.size, bool)
-                if body is not None and len(rigid_ids):
-                    rig = np.isin(body, list(rigid_ids))
-                    ax.scatter(x[rig, 0], x[rig, 1], s=2, c="0.3", marker="s", lw=0)
+                # marker area shrinks with the point count (coarse lattices stay readable)
+                ms = float(np.clip(2.0e4 / max(1, val.size), 2.0, 40.0))
+                if body is not None and body.shape[0] == x.shape[0] and rigid_ids:
+                    rig = np.isin(body, rigid_ids)
+                    ax.scatter(x[rig, 0], x[rig, 1], s=ms, c="0.3", marker="s", lw=0,
+                               label="rigid body")
                     mask = ~rig
                 order = np.argsort(val[mask])  # high values drawn last (on top)
                 xs, vs = x[mask][order], val[mask][order]
                 kw = {"vmin": 0.0, "vmax": 1.0} if key == "damage" else {}
-                sc = ax.scatter(xs[:, 0], xs[:, 1], c=vs, s=3, cmap=cmap, lw=0, **kw)
+                sc = ax.scatter(xs[:, 0], xs[:, 1], c=vs, s=ms, cmap=cmap, lw=0, **kw)
                 fig.colorbar(sc, ax=ax, label=label)
                 ax.set_aspect("equal")
                 ax.set_xlabel("x (m)")
