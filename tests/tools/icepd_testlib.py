@@ -114,3 +114,22 @@ def tool_env(**extra):
 def read_text(path):
     with open(path) as f:
         return f.read()
+
+
+# A small scene the real solver can run in seconds (override with ICEPD_REAL_SCENE=path).
+REAL_SCENE = """\
+name: ice-cylinder-tiny
+lattice: {spacing: 0.02, horizon_factor: 3.015}
+materials:
+  ice: {model: pmb, density: 900, youngs_modulus: 1.2e8, poisson_ratio: 0.25,
+        failure: {type: critical_stretch, critical_stretch: 0.01}}
+bodies:
+  - name: ice
+    material: ice
+    shape: {type: box, min: [0, 0, 0], max: [0.3, 0.3, 0.06]}
+  - name: pile
+    rigid: true
+    shape: {type: cylinder, base: [-0.026, 0.15, -0.01], axis: z, radius: 0.025, length: 0.08}
+    motion: {velocity: [0.13, 0, 0]}
+time: {dt: 4.66e-6, steps: 400}
+"""

@@ -187,12 +187,12 @@ class SlurmSweep(unittest.TestCase):
         return p.stdout.strip()
 
     def sweep_with(self, solver, launcher, name, velocities="0.05,0.13", extra=(),
-                   require_ok=True):
+                   require_ok=True, scene_text=lib.BASE_SCENE):
         d = os.path.join(self.tmp.name, name)
         os.makedirs(d)
         base = os.path.join(d, "base.yaml")
         with open(base, "w") as f:
-            f.write(lib.BASE_SCENE)
+            f.write(scene_text)
         sweep = os.path.join(d, "sweep")
         p = subprocess.run([lib.PY, os.path.join(lib.JOBS, "sweep-generate"), base, "--out",
                             sweep, "--velocities", velocities] + list(extra), capture_output=True, text=True,
@@ -245,12 +245,13 @@ class SlurmSweep(unittest.TestCase):
         binary = os.environ.get("ICEPD_BIN") or os.path.join(lib.SOURCE_DIR, "build", "icepd")
         if not os.access(binary, os.X_OK):
             self.fail("ICEPD_REAL_SOLVER=1 but %s is not executable" % binary)
-        # a short, coarse run: the record is too short for a frequency, so only the run,
+        # a short, coarse run: the record may be too short for a frequency, so only the run,
         # its outputs and the summary rows are checked (analysis may report failure)
         sweep, rows = self.sweep_with(
-            binary, os.environ.get("ICEPD_SLURM_LAUNCHER", "srun"), "real",
-            extra=["--param", "lattice.spacing", "--values", "0.02",
-                   "--param", "time.end_time", "--values", "0.002"], require_ok=False)
+            binary, os.environ.get("ICEPD_SLURM_LAUNCHER", "srun --mpi=pmix"), "real",
+            velocities="0.5,1.0", require_ok=False, scene_text=lib.read_text(
+                os.environ["ICEPD_REAL_SCENE"]) if os.environ.get("ICEPD_REAL_SCENE")
+            else lib.REAL_SCENE)
         for r in rows:
             self.assertTrue(os.path.isfile(os.path.join(sweep, r["run_dir"], "history.h5")))
 
