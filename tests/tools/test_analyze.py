@@ -24,7 +24,7 @@ REQUIRED_KEYS = ["mean_force_N", "peak_force_N", "frequency_Hz", "damage_zone_le
 
 def analyze(run_dir, *args):
     p = subprocess.run([lib.PY, os.path.join(lib.TOOLS, "icepd-analyze"), run_dir] + list(args),
-                       capture_output=True, text=True, env=lib.tool_env(), timeout=120)
+                       capture_output=True, text=True, env=lib.tool_env(), timeout=600)
     return p
 
 

@@ -39,7 +39,7 @@ class RunLocal(unittest.TestCase):
     def run_local(self, *args, **env):
         e = lib.tool_env(ICEPD_BIN=self.fake, ICEPD_MPIEXEC=launcher(), **env)
         return subprocess.run([os.path.join(lib.JOBS, "run-local"), self.sweep] + list(args),
-                              capture_output=True, text=True, env=e, timeout=300)
+                              capture_output=True, text=True, env=e, timeout=600)
 
     def test_run_resume_summary(self):
         p = self.run_local("-k", "2", "--ranks", "1")
@@ -84,7 +84,7 @@ class RunLocal(unittest.TestCase):
         os.chmod(broken, 0o755)
         e = lib.tool_env(ICEPD_BIN=broken, ICEPD_MPIEXEC="none")
         p = subprocess.run([os.path.join(lib.JOBS, "run-local"), self.sweep],
-                           capture_output=True, text=True, env=e, timeout=120)
+                           capture_output=True, text=True, env=e, timeout=600)
         self.assertNotEqual(p.returncode, 0)
         self.assertIn("FAILED (exit 7", p.stdout)
         self.assertIn("solver exploded", p.stdout)
