@@ -784,6 +784,16 @@ void validate(const Ctx& ctx, const YAML::Node& root, Scene& sc) {
   top.allow({"name", "description", "domain", "lattice", "partition", "materials", "bodies",
              "boundaries", "contact", "time", "output"});
   sc.name = top.string("name");
+  // The name becomes the default output directory (out/<name>), so keep it a plain file name.
+  const bool plain_name =
+      std::isalnum(static_cast<unsigned char>(sc.name.front())) &&
+      std::all_of(sc.name.begin(), sc.name.end(), [](char c) {
+        return std::isalnum(static_cast<unsigned char>(c)) || c == '-' || c == '_' || c == '.';
+      });
+  if (!plain_name)
+    ctx.fail("name", "expected a name made of letters, digits, '-', '_' and '.' that starts with "
+                     "a letter or digit (it names the output directory), found " +
+                         quote(sc.name));
   sc.description = top.string_or("description", "");
 
   if (top.has("domain")) {

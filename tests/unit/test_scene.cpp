@@ -380,6 +380,8 @@ TEST(SceneErrors, WrongType) {
                {"test.yaml:15: key 'bodies.1.rigid': expected true or false, found 'yes'"});
   expect_error(with("  steps: 10", "  steps: 2.5"),
                {"test.yaml:18: key 'time.steps': expected a whole number >= 1, found '2.5'"});
+  expect_error(with("name: base", "name: ../x"),
+               {"test.yaml:1: key 'name': expected a name made of letters", "found '../x'"});
   expect_error(with("name: base", "name: {a: 1}"),
                {"test.yaml:1: key 'name': expected a string, found a map"});
   expect_error(with("lattice:\n  spacing: 0.01\n  horizon_factor: 3\n", "lattice: 0.01\n"),
