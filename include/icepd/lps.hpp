@@ -1,0 +1,49 @@
+// Ordinary state-based linear peridynamic solid (LPS; Silling, Epton, Weckner, Xu & Askari 2007).
+// Per point: weighted volume m = sum w |xi|^2 V (reference configuration, once), dilatation
+// theta = (3/m) sum w |xi| e V over intact bonds (e = |Y| - |xi|), scalar force state
+// t = (3 k theta / m) w |xi| + (15 mu / m) w e^d with e^d = e - theta |xi| / 3, and force density
+// f_i = sum_n (t_i<xi> + t_n<xi>) M V_n (M = unit deformed bond). Two passes per evaluation:
+// dilatation of owned points, ghost exchange of theta, then forces. Critical-stretch failure.
+#pragma once
+
+#include "icepd/forces.hpp"
+
+namespace icepd {
+
+class LpsTerm : public ForceTerm {
+public:
+  LpsTerm(const Scene& scene, Domain& domain, std::size_t material);
+  ~LpsTerm() override;
+  LpsTerm(const LpsTerm&) = delete;
+  LpsTerm& operator=(const LpsTerm&) = delete;
+
+  std::string name() const override { return "lps:" + material_name_; }
+  std::string describe() const override;
+  void add_forces(ForceInput& in) override;
+  double stable_dt() const override;
+  double memory_bytes() const override;
+
+  // Per local point (owned + ghost), from the last add_forces; 0 for points of other materials.
+  const std::vector<double>& dilatation() const { return theta_; }
+  // Weighted volume m (m^5 for constant influence), per local point.
+  std::vector<double> weighted_volume() const;
+  double bulk_modulus() const { return k_; }
+  double shear_modulus() const { return mu_; }
+
+private:
+  Domain& d_;
+  std::string material_name_;
+  InfluenceKind influence_ = InfluenceKind::Constant;
+  std::vector<std::int32_t> rows_; // owned points of this material
+  double k_ = 0.0, mu_ = 0.0, density_ = 0.0, critical_stretch_ = 0.0;
+  bool failure_ = false;
+  std::vector<double> weight_volume_; // per bond: w(|xi|) V_neighbor
+  std::vector<double> inv_m_;         // per local point: 1 / m (0 for empty families)
+  std::vector<double> shear_coef_;    // per local point: 15 mu / m
+  std::vector<double> dil_coef_;      // per local point: (3k - 5mu) theta / m, this evaluation
+  std::vector<double> theta_;         // per local point
+  std::vector<double> y_;             // 3 per local point: deformed position x + u
+  Vec theta_ghosted_ = nullptr;       // theta exchange (owned -> ghosts)
+};
+
+} // namespace icepd
