@@ -1,4 +1,6 @@
+#include "icepd/correspondence.hpp"
 #include "icepd/forces.hpp"
+#include "icepd/lps.hpp"
 #include "icepd/pmb.hpp"
 
 #include <stdexcept>
@@ -11,11 +13,12 @@ std::unique_ptr<ForceTerm> make_material_term(const Scene& scene, Domain& domain
   case ModelKind::PMB:
     return std::make_unique<PmbTerm>(scene, domain, m);
   case ModelKind::LPS:
+    return std::make_unique<LpsTerm>(scene, domain, m);
   case ModelKind::Correspondence:
     break;
   }
   scene.fail("materials." + mat.name + ".model",
-             "expected a model this build implements (pmb), found a model not built yet");
+             "expected a model this build implements (pmb, lps), found a model not built yet");
 }
 
 } // namespace icepd
