@@ -10,6 +10,7 @@
 //      from an override is reported at the line of the key it replaced, or without a line).
 #include "icepd/scene.hpp"
 
+#include <yaml-cpp/eventhandler.h>
 #include <yaml-cpp/yaml.h>
 
 #include <algorithm>
@@ -782,7 +783,7 @@ Boundary read_boundary(const Ctx& ctx, const YAML::Node& node, const std::string
 void validate(const Ctx& ctx, const YAML::Node& root, Scene& sc) {
   MapView top(ctx, root, "", "a map of scene keys (name, lattice, materials, bodies, time, ...)");
   top.allow({"name", "description", "domain", "lattice", "partition", "materials", "bodies",
-             "boundaries", "contact", "time", "output"});
+             "boundaries", "contact", "time", "output", "checkpoint"});
   sc.name = top.string("name");
   // The name becomes the default output directory (out/<name>), so keep it a plain file name.
   const bool plain_name =
@@ -936,38 +937,137 @@ void validate(const Ctx& ctx, const YAML::Node& root, Scene& sc) {
       }
     }
   }
+  if (top.has("checkpoint")) {
+    MapView c = top.map("checkpoint", "a map {every_steps, every_minutes, keep}");
+    c.allow({"every_steps", "every_minutes", "keep"});
+    sc.checkpoint.every_steps = c.integer_or("every_steps", 0, 0);
+    sc.checkpoint.every_minutes = c.number_or("every_minutes", 0.0, non_negative("min"));
+    sc.checkpoint.keep = c.integer_or("keep", 2, 1);
+  }
+}
+
+// Records where each document starts and whether it is only an (implicit) null; builds nothing.
+struct DocumentInfo {
+  YAML::Mark start;
+  int events = 0;
+  bool lone_null = false;
+};
+class DocumentCounter : public YAML::EventHandler {
+public:
+  explicit DocumentCounter(std::vector<DocumentInfo>& docs) : docs_(docs) {}
+  void OnDocumentStart(const YAML::Mark& mark) override { docs_.push_back({mark, 0, false}); }
+  void OnDocumentEnd() override {}
+  void OnNull(const YAML::Mark&, YAML::anchor_t) override {
+    event();
+    if (docs_.back().events == 1) docs_.back().lone_null = true;
+  }
+  void OnAlias(const YAML::Mark&, YAML::anchor_t) override { event(); }
+  void OnScalar(const YAML::Mark&, const std::string&, YAML::anchor_t,
+                const std::string&) override {
+    event();
+  }
+  void OnSequenceStart(const YAML::Mark&, const std::string&, YAML::anchor_t,
+                       YAML::EmitterStyle::value) override {
+    event();
+  }
+  void OnSequenceEnd() override {}
+  void OnMapStart(const YAML::Mark&, const std::string&, YAML::anchor_t,
+                  YAML::EmitterStyle::value) override {
+    event();
+  }
+  void OnMapEnd() override {}
+
+private:
+  void event() {
+    if (docs_.empty()) docs_.push_back({});
+    if (++docs_.back().events > 1) docs_.back().lone_null = false;
+  }
+  std::vector<DocumentInfo>& docs_;
+};
+
+// True when the text holds only whitespace, comments, directives and document markers.
+bool content_line(std::string_view line) {
+  const std::string l = trim(line);
+  return !(l.empty() || l[0] == '#' || l[0] == '%' || l.rfind("---", 0) == 0 ||
+           l.rfind("...", 0) == 0);
+}
+int first_content_line(const std::string& text) {
+  std::istringstream in(text);
+  int n = 0;
+  for (std::string line; std::getline(in, line);) {
+    ++n;
+    if (content_line(line)) return n;
+  }
+  return 0;
+}
+bool is_blank(const std::string& text) {
+  return first_content_line(text) == 0;
 }
 
 Scene parse_impl(const std::string& text, const std::string& file,
                  const std::vector<std::string>& overrides) {
-  std::vector<YAML::Node> docs;
-  try {
-    docs = YAML::LoadAll(text);
-  } catch (const YAML::Exception& e) {
+  auto syntax_error = [&](const YAML::Exception& e) {
     std::string msg = "YAML syntax error: " + e.msg;
     if (e.mark.column >= 0) msg += " (column " + std::to_string(e.mark.column + 1) + ")";
-    throw InputError(file, line_of_mark(e.mark), "", msg);
+    return InputError(file, line_of_mark(e.mark), "", msg);
+  };
+  // Count the documents first with an event handler that builds nothing: yaml-cpp 0.7's
+  // LoadAll loops forever (allocating) on a stray ',' at block level, where the parser
+  // returns the same empty document again and again without consuming input.
+  std::vector<DocumentInfo> docs;
+  try {
+    std::istringstream in(text);
+    YAML::Parser parser(in);
+    DocumentCounter counter(docs);
+    while (docs.size() < 64 && parser.HandleNextDocument(counter)) {
+      if (docs.size() >= 2 && docs[docs.size() - 1].start.pos == docs[docs.size() - 2].start.pos)
+        break; // no progress: the parser is stuck on a token it cannot place
+    }
+  } catch (const YAML::Exception& e) {
+    throw syntax_error(e);
   }
-  if (docs.empty() || (docs.size() == 1 && docs[0].IsNull()))
-    throw InputError(file, 0, "",
-                     "the scene is empty (expected a YAML map with at least name, lattice, "
-                     "bodies and time; see docs/scene-format.md)");
-  if (docs.size() > 1)
-    throw InputError(file, line_of_mark(docs[1].Mark()), "",
-                     "the file holds " + std::to_string(docs.size()) +
-                         " YAML documents ('---'); a scene is exactly one");
+  for (std::size_t i = 0; i < docs.size(); ++i) {
+    const YAML::Mark& m = docs[i].start;
+    const std::size_t pos = static_cast<std::size_t>(std::max(0, m.pos));
+    const bool stuck = i > 0 && m.pos == docs[i - 1].start.pos;
+    const bool stray_comma = docs[i].lone_null && pos < text.size() && text[pos] == ',';
+    if (stuck || stray_comma)
+      throw InputError(file, line_of_mark(m), "",
+                       "YAML syntax error: unexpected " +
+                           (pos < text.size() ? quote(text.substr(pos, 1)) : "end of text") +
+                           " (column " + std::to_string(m.column + 1) + ")");
+  }
+  if (docs.size() >= 2)
+    throw InputError(file, line_of_mark(docs[1].start), "",
+                     "the file holds more than one YAML document ('---'); a scene is exactly one");
+  YAML::Node doc;
+  try {
+    doc = YAML::Load(text);
+  } catch (const YAML::Exception& e) {
+    throw syntax_error(e);
+  }
+  if (!doc.IsDefined() || doc.IsNull()) {
+    if (is_blank(text))
+      throw InputError(file, 0, "",
+                       "the scene is empty (expected a YAML map with at least name, lattice, "
+                       "bodies and time; see docs/scene-format.md)");
+    throw InputError(file, first_content_line(text), "",
+                     "expected a map of scene keys (name, lattice, materials, bodies, time, "
+                     "...) at the top level, found no value (is the YAML malformed?)");
+  }
+  const YAML::Node& root = doc;
 
   Ctx ctx;
   ctx.file = file;
-  ctx.root_line = std::max(1, line_of_mark(docs[0].Mark()));
-  if (!docs[0].IsMap())
+  ctx.root_line = std::max(1, line_of_mark(root.Mark()));
+  if (!root.IsMap())
     ctx.fail("", "expected a map of scene keys (name, lattice, materials, bodies, time, ...) at "
                  "the top level, " +
-                     found(docs[0]));
+                     found(root));
 
   std::map<std::string, int> original;
   Copier copier(file, &original);
-  YAML::Node tree = copier.copy(docs[0], "", 0);
+  YAML::Node tree = copier.copy(root, "", 0);
 
   std::vector<std::string> overridden;
   for (const auto& ov : overrides) overridden.push_back(apply_override(tree, ov, file));

@@ -559,7 +559,13 @@ TEST(SceneRobustness, HostileYaml) {
   expect_error(bomb, {"test.yaml"});
   expect_error("? [1, 2]\n: 3\n", {"test.yaml:1:", "map keys must be plain names"});
   expect_error("a.b: 1\n", {"test.yaml:1:", "without '.'"});
-  expect_error("name: x\n---\nname: y\n", {"test.yaml:3:", "2 YAML documents"});
+  expect_error("name: x\n---\nname: y\n", {"test.yaml:2:", "more than one YAML document"});
+  // yaml-cpp 0.7's LoadAll never returns on these (a stray ',' at block level).
+  expect_error(",\n", {"test.yaml:1: YAML syntax error: unexpected ','"});
+  expect_error("name: x\n---\n,\n", {"test.yaml:3: YAML syntax error: unexpected ','"});
+  expect_error(",# c\nname: x\n", {"test.yaml:1: YAML syntax error"});
+  expect_error("- a\n,\n", {"test.yaml:2: YAML syntax error: unexpected ','"});
+  expect_error("~\n", {"test.yaml:1:", "expected a map of scene keys", "found no value"});
   expect_error(std::string("name: \x01\xff\n", 10), {"test.yaml"});
 }
 

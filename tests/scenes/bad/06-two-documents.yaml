@@ -1,4 +1,4 @@
-# expect: :4: the file holds 2 YAML documents
+# expect: :3: the file holds more than one YAML document
 name: a
 ---
 name: b
