@@ -1,5 +1,6 @@
 #include "icepd/app.hpp"
 
+#include "icepd/checkpoint.hpp"
 #include "icepd/scene.hpp"
 #include "icepd/solver.hpp"
 #include "icepd/version.hpp"
@@ -20,12 +21,13 @@ namespace {
 
 const char* usage =
     "usage: icepd run SCENE.yaml [-o DIR] [--set key.path=value]... [--overwrite] [--quiet]\n"
+    "                            [--restart CHECKPOINT.h5|latest]\n"
     "                            [PETSc options, e.g. -ts_max_steps N -log_view]\n"
     "       icepd check SCENE.yaml [--set key.path=value]...\n"
     "       icepd --version\n";
 
 struct Args {
-  std::string command, scene, output;
+  std::string command, scene, output, restart;
   std::vector<std::string> overrides;
   bool overwrite = false, quiet = false;
   std::vector<char*> petsc; // argv for PETSc: program name + options not ours
@@ -51,6 +53,8 @@ std::string parse_args(int argc, char** argv, Args& a) {
         a.overrides.push_back(value("key.path=value"));
       } else if (s.rfind("--set=", 0) == 0) {
         a.overrides.push_back(s.substr(6));
+      } else if (s == "--restart") {
+        a.restart = value("a checkpoint file or 'latest'");
       } else if (s == "--overwrite") {
         a.overwrite = true;
       } else if (s == "--quiet") {
@@ -81,6 +85,8 @@ std::string parse_args(int argc, char** argv, Args& a) {
   if (a.command != "run" && a.command != "check")
     return a.command.empty() ? "no command given" : "unknown command '" + a.command + "'";
   if (a.scene.empty()) return "'" + a.command + "' needs a scene file";
+  if (!a.restart.empty() && a.overwrite)
+    return "--restart continues a run and --overwrite replaces it: give one of them";
   return "";
 }
 
@@ -119,7 +125,19 @@ int main_entry(int argc, char** argv) {
       opt.output_dir = args.output.empty() ? "out/" + scene.name : args.output;
       opt.overwrite = args.overwrite;
       opt.quiet = args.quiet;
+      if (!args.restart.empty())
+        opt.restart = resolve_restart(PETSC_COMM_WORLD, args.restart, opt.output_dir);
       const RunResult r = solver.run(opt);
+      if (r.interrupted) {
+        if (rank == 0)
+          std::printf("icepd: stopped by %s at step %ld (t = %.6g s); state saved in %s\n"
+                      "icepd: continue with (any rank count): %s\n",
+                      describe_stop(r.stop_signal).c_str(), r.steps, r.time, r.checkpoint.c_str(),
+                      continue_command(argc, argv, opt.output_dir).c_str());
+        std::fflush(stdout);
+        PetscFinalize();
+        return kExitCheckpointed;
+      }
       if (rank == 0)
         std::printf("icepd: done: %ld steps, t = %.6g s, wall %.3f s, %.3g bond updates/s; "
                     "outputs in %s\n",

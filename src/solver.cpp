@@ -1,5 +1,6 @@
 #include "icepd/solver.hpp"
 
+#include "icepd/checkpoint.hpp"
 #include "icepd/io.hpp"
 #include "icepd/version.hpp"
 
@@ -478,6 +479,7 @@ struct RunMonitor {
   Solver* s = nullptr;
   std::unique_ptr<HistoryWriter> history;
   std::unique_ptr<FieldWriter> fields;
+  std::unique_ptr<CheckpointSchedule> checkpoints; // after history: holds a pointer to it
   std::vector<long> rigid_bodies;
   std::vector<double> rigid_centroid; // 3 per rigid body, reference
   double start_wall = 0.0, last_progress = 0.0;
@@ -599,8 +601,15 @@ RunResult Solver::run(const RunOptions& options) {
     std::string message;
     if (rank_ == 0) {
       std::error_code ec;
+      const bool restarting = !options.restart.empty();
+      for (const char* f : {"history.h5", "fields.h5"})
+        if (restarting && !fs::exists(fs::path(dir) / f)) {
+          problem = 1;
+          message = "icepd: --restart continues the run in its output directory, but '" + dir +
+                    "' has no " + f + " (give -o the directory the checkpoint came from)";
+        }
       for (const char* f : outputs)
-        if (fs::exists(fs::path(dir) / f)) {
+        if (!restarting && !problem && fs::exists(fs::path(dir) / f)) {
           if (!options.overwrite) {
             problem = 1;
             message = "icepd: output directory '" + dir + "' already holds a run (" + f +
@@ -639,15 +648,23 @@ RunResult Solver::run(const RunOptions& options) {
     std::map<std::string, std::string> attrs{{"scene", scene_.yaml_text},
                                              {"version", ICEPD_VERSION},
                                              {"scene_path", scene_.source_path}};
-    mon.history = std::make_unique<HistoryWriter>(comm_, (fs::path(dir) / "history.h5").string(),
-                                                  cols, attrs);
+    mon.history =
+        std::make_unique<HistoryWriter>(comm_, (fs::path(dir) / "history.h5").string(), cols, attrs,
+                                        options.restart.empty() ? "create" : "append");
     std::vector<std::string> body_names;
     for (const Body& b : scene_.bodies) body_names.push_back(b.name);
     const long nf = domain_->natural_first, nr = domain_->natural_rows;
     mon.fields = std::make_unique<FieldWriter>(
         comm_, (fs::path(dir) / "fields.h5").string(), (fs::path(dir) / "fields.xdmf").string(),
         domain_->n_global, nf, nr, cloud_.position.data() + 3 * nf, cloud_.body.data() + nf,
-        body_names);
+        body_names, options.restart.empty() ? "create" : "append");
+    if (!options.restart.empty()) {
+      restart_run(*this, options.restart, *mon.history);
+      std::error_code ec;
+      if (rank_ == 0) fs::remove(fs::path(dir) / "run.json", ec); // running again: not complete
+    }
+    mon.checkpoints =
+        std::make_unique<CheckpointSchedule>(*this, dir, mon.history.get(), options.quiet);
   }
 
   check(TSMonitorSet(ts_, monitor_cb, &mon, nullptr), "TSMonitorSet");
@@ -679,10 +696,17 @@ RunResult Solver::run(const RunOptions& options) {
 
                             static_cast<double>(force_evaluations - evals0);
   result.bond_updates_per_s = wall > 0 ? bond_evals / wall : 0.0;
-  if (mon.fields && !failure) mon.snapshot(steps, time);
+  const bool interrupted = mon.checkpoints && mon.checkpoints->stopped();
+  if (mon.fields && !failure && !interrupted) mon.snapshot(steps, time);
   if (mon.history) mon.history->flush();
   mon.progress(steps, time, true);
   if (failure) std::rethrow_exception(failure);
+  if (interrupted) { // the checkpoint holds the state; no final snapshot and no run.json
+    result.interrupted = true;
+    result.stop_signal = mon.checkpoints->stop_signal();
+    result.checkpoint = mon.checkpoints->last_checkpoint();
+    return result;
+  }
 
   const long total_bonds = domain_->global_bonds();
   if (!dir.empty() && rank_ == 0) {

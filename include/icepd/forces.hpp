@@ -32,6 +32,14 @@ public:
   virtual double stable_dt() const = 0;
   // Called once per completed step (bond breaking bookkeeping, etc.).
   virtual void end_step(double /*time*/) {}
+  // Called after a restart replaced u, v and Domain::bond_intact from a checkpoint (time is the
+  // checkpoint's): recompute anything derived from them (e.g. shape tensors of intact bonds).
+  virtual void on_restart(double /*time*/) {}
+  // State a restart needs beyond u, v and bond_intact (e.g. accumulated work), as values that
+  // are the same on every rank (collective: reduce per-rank parts). Stored in checkpoints.
+  virtual std::vector<double> checkpoint_state() const { return {}; }
+  // Restore it (before on_restart), possibly on another rank count (e.g. give totals to rank 0).
+  virtual void restore_checkpoint_state(const std::vector<double>& /*values*/) {}
   // Bytes of memory the term holds, for `icepd check`.
   virtual double memory_bytes() const { return 0.0; }
   // Add this rank's share of the force (N) the term exerts on each rigid body, from the

@@ -125,6 +125,14 @@ struct OutputSettings {
   double progress_seconds = 5.0; // wall seconds between progress lines
 };
 
+// Periodic checkpoints (restart files); 0 switches a trigger off. SIGTERM/SIGUSR1 always
+// checkpoint when the run has an output directory.
+struct CheckpointSettings {
+  long every_steps = 0;       // steps between checkpoints
+  double every_minutes = 0.0; // wall-clock minutes between checkpoints
+  long keep = 2;              // newest checkpoints kept in the output directory
+};
+
 struct Scene {
   std::string source_path; // file it was read from
   std::string name;
@@ -139,6 +147,7 @@ struct Scene {
   ContactSettings contact;
   TimeSettings time;
   OutputSettings output;
+  CheckpointSettings checkpoint;
   PartitionMethod partition = PartitionMethod::Points;
   std::string yaml_text; // the effective scene (after --set), stored in outputs
   // Line of each key path ("bodies.0.shape.min") in the source, for errors found after parsing.

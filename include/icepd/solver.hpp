@@ -22,6 +22,7 @@ struct RunOptions {
   std::string output_dir; // empty = no output (tests)
   bool overwrite = false; // replace a previous run in output_dir
   bool quiet = false;     // no progress lines
+  std::string restart;    // checkpoint file to continue from (outputs in output_dir are appended)
 };
 
 struct RunResult {
@@ -29,6 +30,9 @@ struct RunResult {
   double time = 0.0;
   double wall_time_s = 0.0;
   double bond_updates_per_s = 0.0;
+  bool interrupted = false; // stopped by SIGTERM/SIGUSR1 after writing `checkpoint`
+  int stop_signal = 0;
+  std::string checkpoint;
 };
 
 // A prescribed velocity (fixed points, velocity BCs and rigid bodies): v(t) ramps linearly
@@ -111,6 +115,7 @@ private:
   mutable const double* v_array_ = nullptr;
 
   friend struct RunMonitor;
+  friend struct CheckpointAccess; // src/checkpoint.cpp: save and restore the state
 };
 
 } // namespace icepd
