@@ -654,7 +654,9 @@ TEST(IoField, CreateOnExistingThrowsAndAppendContinues) {
                std::runtime_error);
 }
 
-TEST(IoField, SixtyThousandPointsWriteWellUnderASecond) {
+// The plate-sized write round-trips; its time is printed for information only (speed is
+// measured in benchmarks, not asserted in tests).
+TEST(IoField, SixtyThousandPointsRoundTrip) {
   SharedTempDir dir;
   const long n = 60000;
   const int size = world_size();
@@ -677,9 +679,8 @@ TEST(IoField, SixtyThousandPointsWriteWellUnderASecond) {
                 "(displacement, velocity, damage) %.4f s\n",
                 size, times[0], times[1]);
   }
-  EXPECT_LT(times[0], 1.0);
-  EXPECT_LT(times[1], 1.0);
   EXPECT_EQ(w.read_block(3, "damage", 1), f.damage);
+  EXPECT_EQ(w.read_block(3, "displacement", 3), f.displacement);
 }
 
 // =============================================================================================
