@@ -1,0 +1,287 @@
+// Contact term (paper Eq. 17-20): sign, range, action-reaction to the last bit, stable step,
+// and two-body collisions checked against the closed-form spring collision (an ice point hit
+// by an infinitely massive rigid point: closest approach from energy, rebound at 2 v).
+#include "icepd/contact.hpp"
+#include "icepd/solver.hpp"
+
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <numbers>
+#include <random>
+#include <sstream>
+
+using namespace icepd;
+
+namespace {
+
+constexpr double kDx = 0.01, kRho = 900.0, kE = 120e6, kNu = 0.25;
+
+// One free ice point at x = 0.005 and, on its -x side, one rigid point (at x = -0.011) or an
+// analytic cylinder (surface at x = -0.007) moving at +speed along x.
+std::string two_point_scene(double speed, double dt, long steps, bool analytic = false) {
+  std::ostringstream s;
+  s << "name: two-points\n"
+       "lattice: {spacing: 0.01}\n"
+       "materials:\n"
+       "  ice: {model: pmb, density: 900, youngs_modulus: 120e6}\n"
+       "bodies:\n"
+       "  - name: ice\n"
+       "    material: ice\n"
+       "    shape: {type: box, min: [0, 0, 0], max: [0.01, 0.01, 0.01]}\n";
+  if (analytic)
+    s << "  - name: pile\n"
+         "    rigid: true\n"
+         "    representation: analytic\n"
+         "    shape: {type: cylinder, base: [-0.012, 0.005, -0.01], axis: z, radius: 0.005, "
+         "length: 0.03}\n";
+  else
+    s << "  - name: pile\n"
+         "    rigid: true\n"
+         "    shape: {type: box, min: [-0.016, 0, 0], max: [-0.006, 0.01, 0.01]}\n";
+  s << "    motion: {velocity: [" << speed << ", 0, 0]}\n"
+    << "time: {dt: " << dt << ", steps: " << steps << "}\n";
+  return s.str();
+}
+
+ContactTerm* contact_of(Solver& s) {
+  for (const auto& t : s.terms())
+    if (auto* c = dynamic_cast<ContactTerm*>(t.get())) return c;
+  return nullptr;
+}
+
+double expected_c_sh() {
+  const double k = kE / (3.0 * (1.0 - 2.0 * kNu));
+  const double delta = 3.0 * kDx;
+  return 5.0 * 18.0 * k / (std::numbers::pi * std::pow(delta, 4));
+}
+
+struct Collision {
+  double min_distance = 1e300;
+  double final_velocity = 0.0;
+  double initial_velocity = 0.0;
+};
+
+// Step the two-point scene one step at a time and track the ice-rigid distance.
+Collision collide(double speed, bool analytic) {
+  const double dt = 1e-6; // ~130 steps per contact (half period pi sqrt(2 r rho / c_sh V))
+  const long steps = static_cast<long>(0.016 / speed / dt) + 1; // contact and rebound
+  Solver s(MPI_COMM_SELF, parse_scene(two_point_scene(speed, dt, steps, analytic), "t"));
+  const Domain& d = s.domain();
+  Collision c;
+  for (long n = 0; n < steps; ++n) {
+    s.advance(1);
+    const std::vector<double> u = s.gather_natural("displacement");
+    // Scene ids: 0 = ice point; the rigid body's points follow (analytic: its lattice points
+    // move with it, so its first point tracks the body).
+    const double y_ice = 0.005 + u[0];
+    double y_rigid = 0.0;
+    if (analytic)
+      y_rigid = -0.012 + u[3] + 0.005; // axis x + radius: the surface facing the ice
+    else
+      y_rigid = -0.011 + u[3];
+    c.min_distance = std::min(c.min_distance, y_ice - y_rigid);
+  }
+  c.final_velocity = s.gather_natural("velocity")[0];
+  (void)d;
+  return c;
+}
+
+} // namespace
+
+TEST(Contact, ShellParametersFollowThePaper) {
+  Solver s(MPI_COMM_SELF, parse_scene(two_point_scene(1.0, 1e-6, 1), "t"));
+  const ContactTerm* c = contact_of(s);
+  ASSERT_NE(c, nullptr);
+  EXPECT_DOUBLE_EQ(c->shell_radius(), 0.5 * kDx);                               // Eq. 20
+  EXPECT_NEAR(c->shell_stiffness(0), expected_c_sh(), 1e-12 * expected_c_sh()); // Eq. 18-19
+  EXPECT_EQ(c->shell_stiffness(1), 0.0); // rigid body: no stiffness
+}
+
+// Place the two points at distance d along a random direction and evaluate the term alone.
+TEST(Contact, RepulsiveWithinTwoShellRadiiAndZeroBeyond) {
+  Solver s(MPI_COMM_SELF, parse_scene(two_point_scene(1.0, 1e-6, 1), "t"));
+  ContactTerm* c = contact_of(s);
+  ASSERT_NE(c, nullptr);
+  const Domain& d = s.domain();
+  ASSERT_EQ(d.n_local(), 2);
+  const long ice = d.scene_id[0] == 0 ? 0 : 1, rigid = 1 - ice;
+  const double r2 = 2.0 * c->shell_radius();
+  std::mt19937 rng(7);
+  std::normal_distribution<double> g;
+  for (double frac : {0.05, 0.3, 0.6, 0.9, 0.999, 1.000001, 1.001, 1.5, 3.0}) {
+    double e[3] = {g(rng), g(rng), g(rng)};
+    const double ne = std::sqrt(e[0] * e[0] + e[1] * e[1] + e[2] * e[2]);
+    std::vector<double> u(6, 0.0);
+    for (int a = 0; a < 3; ++a) {
+      // Rigid point stays; ice point is moved to rigid + frac * 2 r_sh * e.
+      u[3 * ice + a] = d.x[3 * rigid + a] + frac * r2 * e[a] / ne - d.x[3 * ice + a];
+    }
+    std::vector<double> force(6, 0.0);
+    ForceInput in;
+    in.u = u.data();
+    in.force = force.data();
+    c->add_forces(in);
+    double fe = 0.0; // component along the unit vector from the rigid to the ice point
+    for (int a = 0; a < 3; ++a) fe += force[3 * ice + a] * e[a] / ne;
+    if (frac < 1.0) {
+      EXPECT_GT(fe, 0.0) << "frac " << frac << ": the force must push the ice point away";
+      const double expected = c->shell_stiffness(0) * (1.0 - frac) * kDx * kDx * kDx;
+      EXPECT_NEAR(fe, expected, 1e-9 * expected) << "frac " << frac;
+    } else {
+      for (int a = 0; a < 6; ++a) EXPECT_EQ(force[a], 0.0) << "frac " << frac;
+    }
+    // The rigid point's own force density is untouched (its motion is prescribed).
+    for (int a = 0; a < 3; ++a) EXPECT_EQ(force[3 * rigid + a], 0.0);
+  }
+}
+
+// Many ice points against a pile, random overlaps: the force on the body is the exact
+// negative of the sum of force density x volume the ice points receive.
+TEST(Contact, ActionEqualsReactionToTheLastBit) {
+  const std::string scene = "name: block\n"
+                            "lattice: {spacing: 0.01}\n"
+                            "materials:\n"
+                            "  ice: {model: pmb, density: 900, youngs_modulus: 120e6}\n"
+                            "bodies:\n"
+                            "  - name: ice\n"
+                            "    material: ice\n"
+                            "    shape: {type: box, min: [0, 0, 0], max: [0.06, 0.06, 0.03]}\n"
+                            "  - name: pile\n"
+                            "    rigid: true\n"
+                            "    shape: {type: cylinder, base: [0.03, 0.03, -0.01], axis: z, "
+                            "radius: 0.02, length: 0.05}\n"
+                            "    motion: {velocity: [1, 0, 0]}\n"
+                            "time: {dt: 1e-6, steps: 1}\n";
+  Solver s(MPI_COMM_SELF, parse_scene(scene, "block"));
+  ContactTerm* c = contact_of(s);
+  ASSERT_NE(c, nullptr);
+  const Domain& d = s.domain();
+  std::mt19937 rng(11);
+  std::uniform_real_distribution<double> jitter(-0.4 * kDx, 0.4 * kDx);
+  std::vector<double> u(static_cast<std::size_t>(3 * d.n_local()));
+  for (double& v : u) v = jitter(rng);
+  std::vector<double> force(static_cast<std::size_t>(3 * d.n_owned), 0.0);
+  ForceInput in;
+  in.u = u.data();
+  in.force = force.data();
+  c->add_forces(in);
+  std::vector<double> body(6, 0.0);
+  c->add_body_forces(body);
+  double on_ice[3] = {0, 0, 0};
+  long touching = 0;
+  for (long i = 0; i < d.n_owned; ++i) {
+    if (d.body[i] != 0) continue;
+    bool any = false;
+    for (int a = 0; a < 3; ++a) {
+      on_ice[a] += force[3 * i + a] * d.volume[i];
+      any = any || force[3 * i + a] != 0.0;
+    }
+    touching += any ? 1 : 0;
+  }
+  EXPECT_GT(touching, 20); // the test really has many contacts
+  for (int a = 0; a < 3; ++a) {
+    EXPECT_EQ(body[3 + a], -on_ice[a]) << "component " << a;
+    EXPECT_EQ(body[a], 0.0); // nothing on the ice body itself
+  }
+  EXPECT_NE(body[3], 0.0);
+}
+
+// Closed form: ice point of density rho hit by an infinitely massive point at speed v. In the
+// rigid frame the point arrives at v and the pair potential c_sh (2r - d)^2 / (4r) V_j V_n
+// stops it at 2r - d_min = sqrt(2 rho v^2 r / (c_sh V_n)), then it leaves at 2 v.
+TEST(Contact, CollisionMatchesClosedFormAndKeepsPointsApart) {
+  for (double speed : {1.0, 10.0, 40.0}) {
+    const Collision c = collide(speed, false);
+    const double r = 0.5 * kDx, vn = kDx * kDx * kDx;
+    const double penetration = std::sqrt(2.0 * kRho * speed * speed * r / (expected_c_sh() * vn));
+    const double d_min = 2.0 * r - penetration;
+    EXPECT_NEAR(c.min_distance, d_min, 0.02 * penetration) << "v = " << speed;
+    EXPECT_GT(c.min_distance, 0.5 * 2.0 * r) << "v = " << speed; // stated fraction: half of 2 r_sh
+    EXPECT_NEAR(c.final_velocity, 2.0 * speed, 1e-3 * speed) << "v = " << speed;
+  }
+}
+
+TEST(Contact, AnalyticCylinderSurfaceRepelsLikeAVirtualPoint) {
+  for (double speed : {1.0, 10.0}) {
+    const Collision c = collide(speed, true);
+    const double r = 0.5 * kDx, vn = kDx * kDx * kDx;
+    const double penetration = std::sqrt(2.0 * kRho * speed * speed * r / (expected_c_sh() * vn));
+    // Surface gap at rest contact is r_sh (the virtual point sits r_sh inside the surface).
+    EXPECT_NEAR(c.min_distance, r - penetration, 0.02 * penetration) << "v = " << speed;
+    EXPECT_GT(c.min_distance, 0.0) << "v = " << speed;
+    EXPECT_NEAR(c.final_velocity, 2.0 * speed, 1e-3 * speed) << "v = " << speed;
+  }
+}
+
+// The bound on touching lattice points is an upper bound (random probes never exceed it) and
+// reaches the cube-centre configuration (8 corners at sqrt(3)/2 < 1).
+TEST(Contact, TouchingPointBoundIsAnUpperBound) {
+  const int bound = ContactTerm::max_lattice_points_within(1.0);
+  EXPECT_GE(bound, 8);
+  EXPECT_LE(bound, 27);
+  std::mt19937 rng(3);
+  std::uniform_real_distribution<double> unit(0.0, 1.0);
+  int seen = 0;
+  for (int t = 0; t < 20000; ++t) {
+    const double p[3] = {unit(rng), unit(rng), unit(rng)};
+    int count = 0;
+    for (int i = -2; i <= 2; ++i)
+      for (int j = -2; j <= 2; ++j)
+        for (int k = -2; k <= 2; ++k) {
+          const double a = i - p[0], b = j - p[1], cc = k - p[2];
+          count += a * a + b * b + cc * cc < 1.0 ? 1 : 0;
+        }
+    seen = std::max(seen, count);
+  }
+  EXPECT_LE(seen, bound);
+}
+
+// Stable step: the spring c_sh V / (2 r_sh) per touching point, Delta t < sqrt(2 rho / sum);
+// the rigid-motion limit is 0.1 r_sh / |v|. Both reported as separate terms.
+TEST(Contact, StableStepLimitsAreReportedSeparately) {
+  Solver s(MPI_COMM_SELF, parse_scene(two_point_scene(2.0, 1e-6, 1), "t"));
+  const auto& limits = s.dt_limits();
+  ASSERT_TRUE(limits.count("contact"));
+  ASSERT_TRUE(limits.count("rigid-motion:pile"));
+  const int n = ContactTerm::max_lattice_points_within(1.0);
+  const double k = n * expected_c_sh() * kDx * kDx * kDx / kDx;
+  EXPECT_NEAR(limits.at("contact"), std::sqrt(2.0 * kRho / k), 1e-6 * std::sqrt(2.0 * kRho / k));
+  EXPECT_DOUBLE_EQ(limits.at("rigid-motion:pile"), 0.1 * 0.5 * kDx / 2.0);
+}
+
+// Energy: with no bond breaking, the work done by the prescribed pile equals kinetic + strain +
+// contact energy (a conservation law the force and the potential must both satisfy).
+TEST(Contact, PileWorkEqualsStoredAndKineticEnergy) {
+  const std::string scene = "name: block\n"
+                            "lattice: {spacing: 0.01}\n"
+                            "materials:\n"
+                            "  ice: {model: pmb, density: 900, youngs_modulus: 120e6}\n"
+                            "bodies:\n"
+                            "  - name: ice\n"
+                            "    material: ice\n"
+                            "    shape: {type: box, min: [0, 0, 0], max: [0.08, 0.06, 0.03]}\n"
+                            "  - name: pile\n"
+                            "    rigid: true\n"
+                            "    shape: {type: cylinder, base: [-0.02, 0.03, -0.01], axis: z, "
+                            "radius: 0.02, length: 0.05}\n"
+                            "    motion: {velocity: [2, 0, 0]}\n"
+                            "time: {dt: 2e-7, steps: 1}\n";
+  Solver s(MPI_COMM_SELF, parse_scene(scene, "block"));
+  ContactTerm* c = contact_of(s);
+  ASSERT_NE(c, nullptr);
+  double peak_contact = 0.0, last_work = 0.0;
+  for (int chunk = 0; chunk < 30; ++chunk) {
+    s.advance(200);
+    const double strain = s.strain_energy(); // also evaluates the contact energy
+    const double kinetic = s.kinetic_energy();
+    const double contact = c->contact_energy();
+    const double work = c->external_work();
+    peak_contact = std::max(peak_contact, contact);
+    last_work = work;
+    if (work > 1e-6)
+      EXPECT_NEAR(work, kinetic + strain + contact, 0.01 * work) << "chunk " << chunk;
+  }
+  EXPECT_GT(last_work, 1e-3); // the pile did push the block
+  EXPECT_GT(peak_contact, 0.0);
+}
