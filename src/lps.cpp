@@ -172,6 +172,23 @@ std::vector<double> LpsTerm::weighted_volume() const {
   return m;
 }
 
+void LpsTerm::energy_density(std::vector<double>& owned) const {
+  owned.assign(static_cast<std::size_t>(d_.n_owned), 0.0);
+  for (std::int32_t i : rows_) {
+    const double* yi = &y_[3 * i];
+    double w = 0.0;
+    for (long b = d_.bond_offset[i]; b < d_.bond_offset[i + 1]; ++b) {
+      if (!d_.bond_intact[b]) continue;
+      const double* yj = &y_[3 * d_.bond_neighbor[b]];
+      const double d0 = yj[0] - yi[0], d1 = yj[1] - yi[1], d2 = yj[2] - yi[2];
+      const double e = std::sqrt(d0 * d0 + d1 * d1 + d2 * d2) - d_.bond_length[b];
+      const double ed = e - theta_[i] / 3.0 * d_.bond_length[b];
+      w += weight_volume_[b] * ed * ed;
+    }
+    owned[i] = 0.5 * k_ * theta_[i] * theta_[i] + 0.5 * shear_coef_[i] * w;
+  }
+}
+
 void LpsTerm::add_forces(ForceInput& in) {
   const long n_local = d_.n_local();
   for (long c = 0; c < 3 * n_local; ++c) y_[c] = d_.x[c] + in.u[c];

@@ -27,6 +27,9 @@ public:
   const std::vector<double>& dilatation() const { return theta_; }
   // Weighted volume m (m^5 for constant influence), per local point.
   std::vector<double> weighted_volume() const;
+  // Strain energy density W_i (J/m^3) per owned point (0 for other materials), from the state of
+  // the last add_forces.
+  void energy_density(std::vector<double>& owned) const;
   double bulk_modulus() const { return k_; }
   double shear_modulus() const { return mu_; }
 
