@@ -1,0 +1,79 @@
+// Non-ordinary state-based correspondence model (Silling et al. 2007), as used by the paper:
+// shape tensor K (Eq. 11), deformation gradient F (Eq. 12), Green strain E (Eq. 7), stress
+// C:E (Eq. 8), first Piola-Kirchhoff P (Eq. 5, or St. Venant-Kirchhoff), force state
+// T = w P K^-1 xi (Eq. 6) and the pair sum of Eq. 10. Bond failure by the bond-averaged
+// equivalent strain (Eq. 9) or by critical stretch; optional zero-energy-mode stabilisation
+// (Littlewood / Peridigm hourglass force, Silling 2017, Wan et al. 2019). docs/models.md
+// gives the equations, the rules for unsupported points and the stable time step.
+#pragma once
+
+#include "icepd/forces.hpp"
+
+#include <petscvec.h>
+
+namespace icepd {
+
+class CorrespondenceTerm : public ForceTerm {
+public:
+  CorrespondenceTerm(const Scene& scene, Domain& domain, std::size_t material);
+  ~CorrespondenceTerm() override;
+  CorrespondenceTerm(const CorrespondenceTerm&) = delete;
+  CorrespondenceTerm& operator=(const CorrespondenceTerm&) = delete;
+
+  std::string name() const override { return "correspondence:" + material_name_; }
+  std::string describe() const override;
+  void add_forces(ForceInput& in) override;
+  double stable_dt() const override;
+  double memory_bytes() const override;
+  bool provides_field(const std::string& name) const override;
+  void point_field(const std::string& name, std::vector<double>& owned) const override;
+
+  // Points of this material (all ranks) whose shape tensor is singular or badly conditioned
+  // (rcond < unsupported_rcond): they carry no stress (F = I, A = 0). Collective.
+  long unsupported_points() const;
+  static constexpr double unsupported_rcond = 1e-6;
+
+  // State of the last force evaluation for owned point i (local index), for tests/output.
+  void deformation_gradient(long i, double F[9]) const; // row-major
+  void green_strain(long i, double E[6]) const;         // xx, yy, zz, yz, xz, xy
+  void cauchy_stress(long i, double sigma[9]) const;    // row-major
+  bool unsupported(long i) const { return unsupported_[i] != 0; }
+  const std::vector<std::int32_t>& rows() const { return rows_; }
+
+private:
+  void compute_shape_tensor(std::int32_t i);
+  template <bool StretchFailure>
+  void deformation_pass(const std::int32_t* rows, std::size_t nrows, const double* u);
+  void equivalent_strain_failure();
+  template <StabilizationKind Stab> void stress_pass(double* block);
+  template <StabilizationKind Stab>
+  void force_pass(const double* block, const double* u, double* force);
+
+  Domain& d_;
+  std::string material_name_;
+  std::vector<std::int32_t> rows_;
+  double density_ = 0.0, lambda_ = 0.0, mu_ = 0.0, bulk_ = 0.0, delta_ = 0.0;
+  double bond_constant_ = 0.0; // 18 k / (pi delta^4), paper Eq. 19
+  StressMeasure stress_ = StressMeasure::Paper;
+  InfluenceKind influence_ = InfluenceKind::Constant;
+  FailureKind failure_ = FailureKind::None;
+  double critical_stretch_ = 0.0, critical_equivalent_strain_ = 0.0;
+  StabilizationKind stab_ = StabilizationKind::None;
+  double stab_coefficient_ = 0.0;
+  int block_size_ = 9; // values exchanged per point in pass 2 (A, then stabilisation data)
+
+  std::vector<double> omega_;  // per bond: influence w(|xi|)
+  std::vector<double> weight_; // per bond: w(|xi|) V_n
+  // Per owned point (local index).
+  std::vector<double> kinv_;       // 9: K^-1 over intact bonds
+  std::vector<double> grad_;       // 9: H = F - I (kept instead of F: no cancellation in E)
+  std::vector<double> strain_;     // 6: Green strain
+  std::vector<double> stab_scale_; // Silling 2017: G c / mean(w) of the intact family
+  std::vector<std::uint8_t> unsupported_, lost_bond_;
+  std::vector<std::int32_t> lost_rows_;
+
+  Vec block_vec_ = nullptr;  // ghosted, block_size_ per point: A (+ H, stabilisation data)
+  Vec strain_vec_ = nullptr; // ghosted, 6 per point: E (equivalent-strain failure only)
+};
+
+} // namespace icepd

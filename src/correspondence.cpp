@@ -1,0 +1,606 @@
+#include "icepd/correspondence.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+#include <numbers>
+#include <sstream>
+#include <stdexcept>
+
+namespace icepd {
+
+namespace {
+
+void check(PetscErrorCode code, const char* what) {
+  if (code != 0) throw std::runtime_error(std::string("PETSc error in ") + what);
+}
+
+// 3x3 row-major helpers, by hand: the compiler keeps them in registers.
+inline void mat_mul(const double* a, const double* b, double* c) {
+  for (int r = 0; r < 3; ++r)
+    for (int k = 0; k < 3; ++k)
+      c[3 * r + k] = a[3 * r] * b[k] + a[3 * r + 1] * b[3 + k] + a[3 * r + 2] * b[6 + k];
+}
+
+inline double norm1(const double* a) {
+  double best = 0.0;
+  for (int k = 0; k < 3; ++k)
+    best = std::max(best, std::abs(a[k]) + std::abs(a[3 + k]) + std::abs(a[6 + k]));
+  return best;
+}
+
+// Inverse of a 3x3 matrix and its reciprocal 1-norm condition number (0 when singular).
+inline double invert(const double* a, double* inv) {
+  const double c00 = a[4] * a[8] - a[5] * a[7], c01 = a[5] * a[6] - a[3] * a[8],
+               c02 = a[3] * a[7] - a[4] * a[6];
+  const double det = a[0] * c00 + a[1] * c01 + a[2] * c02;
+  const double scale = norm1(a);
+  if (!(std::abs(det) > 0.0) || !(scale > 0.0) || !std::isfinite(det)) return 0.0;
+  const double r = 1.0 / det;
+  inv[0] = c00 * r;
+  inv[1] = (a[2] * a[7] - a[1] * a[8]) * r;
+  inv[2] = (a[1] * a[5] - a[2] * a[4]) * r;
+  inv[3] = c01 * r;
+  inv[4] = (a[0] * a[8] - a[2] * a[6]) * r;
+  inv[5] = (a[2] * a[3] - a[0] * a[5]) * r;
+  inv[6] = c02 * r;
+  inv[7] = (a[1] * a[6] - a[0] * a[7]) * r;
+  inv[8] = (a[0] * a[4] - a[1] * a[3]) * r;
+  return 1.0 / (scale * norm1(inv));
+}
+
+// Largest eigenvalue of a symmetric 3x3 matrix (closed form, Smith 1961).
+double max_symmetric_eigenvalue(const double* a) {
+  const double p1 = a[1] * a[1] + a[2] * a[2] + a[5] * a[5];
+  const double q = (a[0] + a[4] + a[8]) / 3.0;
+  if (p1 == 0.0) return std::max({a[0], a[4], a[8]});
+  const double p2 =
+      (a[0] - q) * (a[0] - q) + (a[4] - q) * (a[4] - q) + (a[8] - q) * (a[8] - q) + 2.0 * p1;
+  const double p = std::sqrt(p2 / 6.0);
+  double b[9];
+  for (int k = 0; k < 9; ++k) b[k] = (a[k] - (k % 4 == 0 ? q : 0.0)) / p;
+  const double det_b = b[0] * (b[4] * b[8] - b[5] * b[7]) - b[1] * (b[3] * b[8] - b[5] * b[6]) +
+                       b[2] * (b[3] * b[7] - b[4] * b[6]);
+  const double r = std::clamp(det_b / 2.0, -1.0, 1.0);
+  return q + 2.0 * p * std::cos(std::acos(r) / 3.0);
+}
+
+// Green strain E = (H + H^T + H^T H) / 2 from H = F - I, stored xx yy zz yz xz xy.
+inline void green_from_gradient(const double* h, double* e) {
+  const auto hth = [h](int a, int b) {
+    return h[a] * h[b] + h[3 + a] * h[3 + b] + h[6 + a] * h[6 + b];
+  };
+  e[0] = h[0] + 0.5 * hth(0, 0);
+  e[1] = h[4] + 0.5 * hth(1, 1);
+  e[2] = h[8] + 0.5 * hth(2, 2);
+  e[3] = 0.5 * (h[5] + h[7] + hth(1, 2));
+  e[4] = 0.5 * (h[2] + h[6] + hth(0, 2));
+  e[5] = 0.5 * (h[1] + h[3] + hth(0, 1));
+}
+
+// Isotropic C:E as a full symmetric 3x3 (row-major).
+inline void hooke(const double* e, double lambda, double mu, double* s) {
+  const double tr = lambda * (e[0] + e[1] + e[2]);
+  s[0] = tr + 2.0 * mu * e[0];
+  s[4] = tr + 2.0 * mu * e[1];
+  s[8] = tr + 2.0 * mu * e[2];
+  s[5] = s[7] = 2.0 * mu * e[3];
+  s[2] = s[6] = 2.0 * mu * e[4];
+  s[1] = s[3] = 2.0 * mu * e[5];
+}
+
+double influence(InfluenceKind kind, double length, double delta) {
+  switch (kind) {
+  case InfluenceKind::Constant:
+    return 1.0;
+  case InfluenceKind::Inverse:
+    return delta / length;
+  case InfluenceKind::Gaussian:
+    return std::exp(-(length * length) / (delta * delta));
+  }
+  return 1.0;
+}
+
+int block_size_of(StabilizationKind kind) {
+  switch (kind) {
+  case StabilizationKind::None:
+    return 9; // A
+  case StabilizationKind::Littlewood:
+  case StabilizationKind::Silling2017:
+    return 19; // A, H, bond stiffness scale
+  case StabilizationKind::Wan2019:
+    return 24; // A, H, C:K^-1 (symmetric, 6)
+  }
+  return 9;
+}
+
+const char* stabilization_name(StabilizationKind kind) {
+  switch (kind) {
+  case StabilizationKind::None:
+    return "none";
+  case StabilizationKind::Littlewood:
+    return "littlewood";
+  case StabilizationKind::Silling2017:
+    return "silling2017";
+  case StabilizationKind::Wan2019:
+    return "wan2019";
+  }
+  return "none";
+}
+
+} // namespace
+
+CorrespondenceTerm::CorrespondenceTerm(const Scene& scene, Domain& domain, std::size_t material)
+    : d_(domain), material_name_(scene.materials[material].name),
+      rows_(owned_points_of_material(scene, domain, material)) {
+  const Material& mat = scene.materials[material];
+  density_ = mat.density;
+  mu_ = mat.shear_modulus();
+  bulk_ = mat.bulk_modulus();
+  lambda_ = bulk_ - 2.0 * mu_ / 3.0;
+  delta_ = scene.horizon();
+  bond_constant_ = 18.0 * bulk_ / (std::numbers::pi * delta_ * delta_ * delta_ * delta_);
+  stress_ = mat.stress;
+  influence_ = mat.influence;
+  failure_ = mat.failure.kind;
+  critical_stretch_ = mat.failure.critical_stretch;
+  critical_equivalent_strain_ = mat.failure.critical_equivalent_strain;
+  stab_ = mat.stabilization.kind;
+  stab_coefficient_ = mat.stabilization.coefficient;
+  if (stab_ != StabilizationKind::None && !(stab_coefficient_ > 0.0))
+    stab_ = StabilizationKind::None; // coefficient 0 is "off": compile the pass away
+  block_size_ = block_size_of(stab_);
+
+  const std::size_t nb = static_cast<std::size_t>(d_.n_bonds());
+  omega_.assign(nb, 0.0);
+  weight_.assign(nb, 0.0);
+  for (std::int32_t i : rows_)
+    for (long b = d_.bond_offset[i]; b < d_.bond_offset[i + 1]; ++b) {
+      omega_[b] = influence(influence_, d_.bond_length[b], delta_);
+      weight_[b] = omega_[b] * d_.volume[d_.bond_neighbor[b]];
+    }
+  const std::size_t n = static_cast<std::size_t>(d_.n_owned);
+  kinv_.assign(9 * n, 0.0);
+  grad_.assign(9 * n, 0.0);
+  strain_.assign(6 * n, 0.0);
+  stab_scale_.assign(n, 0.0);
+  unsupported_.assign(n, 0);
+  lost_bond_.assign(n, 0);
+  lost_rows_.reserve(rows_.size());
+  for (std::int32_t i : rows_) compute_shape_tensor(i);
+
+  block_vec_ = d_.make_ghosted(block_size_);
+  check(VecSet(block_vec_, 0.0), "VecSet");
+  if (failure_ == FailureKind::EquivalentStrain) {
+    strain_vec_ = d_.make_ghosted(6);
+    check(VecSet(strain_vec_, 0.0), "VecSet");
+  }
+}
+
+CorrespondenceTerm::~CorrespondenceTerm() {
+  VecDestroy(&block_vec_);
+  VecDestroy(&strain_vec_);
+}
+
+std::string CorrespondenceTerm::describe() const {
+  std::ostringstream o;
+  o << "correspondence (non-ordinary state-based) on material '" << material_name_
+    << "': F from K^-1 (Eqs. 11-12), Green strain, "
+    << (stress_ == StressMeasure::Paper ? "P = J (C:E) F^-T (Eq. 5)"
+                                        : "St. Venant-Kirchhoff P = F S");
+  if (failure_ == FailureKind::EquivalentStrain)
+    o << ", equivalent-strain failure E_cr = " << critical_equivalent_strain_;
+  else if (failure_ == FailureKind::CriticalStretch)
+    o << ", critical stretch " << critical_stretch_;
+  if (stab_ != StabilizationKind::None)
+    o << ", " << stabilization_name(stab_) << " stabilisation G = " << stab_coefficient_;
+  o << "; ghost exchanges per step: u, "
+    << (failure_ == FailureKind::EquivalentStrain ? "E (6), " : "") << "A";
+  if (stab_ != StabilizationKind::None) o << "+stabilisation";
+  o << " (" << block_size_ << ")";
+  return o.str();
+}
+
+// K over the intact bonds of i, its inverse, the unsupported flag, and the stabilisation scale.
+void CorrespondenceTerm::compute_shape_tensor(std::int32_t i) {
+  double k[9] = {0, 0, 0, 0, 0, 0, 0, 0, 0};
+  double weight_sum = 0.0, volume_sum = 0.0;
+  const double* x = d_.x.data();
+  for (long b = d_.bond_offset[i]; b < d_.bond_offset[i + 1]; ++b) {
+    if (!d_.bond_intact[b]) continue;
+    const std::int32_t j = d_.bond_neighbor[b];
+    const double xi[3] = {x[3 * j] - x[3 * i], x[3 * j + 1] - x[3 * i + 1],
+                          x[3 * j + 2] - x[3 * i + 2]};
+    const double w = weight_[b];
+    for (int r = 0; r < 3; ++r)
+      for (int c = 0; c < 3; ++c) k[3 * r + c] += w * xi[r] * xi[c];
+    weight_sum += w;
+    volume_sum += d_.volume[j];
+  }
+  double* kinv = &kinv_[9 * static_cast<std::size_t>(i)];
+  const double rcond = invert(k, kinv);
+  const bool bad = !(rcond >= unsupported_rcond);
+  unsupported_[i] = bad ? 1 : 0;
+  if (bad) std::fill(kinv, kinv + 9, 0.0);
+  double scale = 0.0;
+  if (!bad) {
+    if (stab_ == StabilizationKind::Littlewood)
+      scale = stab_coefficient_ * bond_constant_;
+    else if (stab_ == StabilizationKind::Silling2017)
+      scale = stab_coefficient_ * bond_constant_ * volume_sum / weight_sum;
+  }
+  stab_scale_[i] = scale;
+}
+
+// Pass 1: H = F - I = (sum w eta (x) xi) K^-1, and E, for the given rows. With StretchFailure,
+// bonds over the critical stretch break here (symmetric: both ends see the same |y|).
+template <bool StretchFailure>
+void CorrespondenceTerm::deformation_pass(const std::int32_t* rows, std::size_t nrows,
+                                          const double* u) {
+  const long* offset = d_.bond_offset.data();
+  const std::int32_t* neighbor = d_.bond_neighbor.data();
+  const double* length = d_.bond_length.data();
+  std::uint8_t* intact = d_.bond_intact.data();
+  const double* x = d_.x.data();
+  const double* weight = weight_.data();
+  const double sc = critical_stretch_;
+  for (std::size_t r = 0; r < nrows; ++r) {
+    const std::int32_t i = rows[r];
+    const double xi0 = x[3 * i], xi1 = x[3 * i + 1], xi2 = x[3 * i + 2];
+    const double ui0 = u[3 * i], ui1 = u[3 * i + 1], ui2 = u[3 * i + 2];
+    double n[9] = {0, 0, 0, 0, 0, 0, 0, 0, 0};
+    for (long b = offset[i]; b < offset[i + 1]; ++b) {
+      if (!intact[b]) continue;
+      const std::int32_t j = neighbor[b];
+      const double s0 = x[3 * j] - xi0, s1 = x[3 * j + 1] - xi1, s2 = x[3 * j + 2] - xi2;
+      const double e0 = u[3 * j] - ui0, e1 = u[3 * j + 1] - ui1, e2 = u[3 * j + 2] - ui2;
+      if constexpr (StretchFailure) {
+        const double y0 = s0 + e0, y1 = s1 + e1, y2 = s2 + e2;
+        const double dist = std::sqrt(y0 * y0 + y1 * y1 + y2 * y2);
+        if ((dist - length[b]) / length[b] > sc) {
+          intact[b] = 0;
+          lost_bond_[i] = 1;
+          continue;
+        }
+      }
+      const double w = weight[b];
+      const double w0 = w * e0, w1 = w * e1, w2 = w * e2;
+      n[0] += w0 * s0;
+      n[1] += w0 * s1;
+      n[2] += w0 * s2;
+      n[3] += w1 * s0;
+      n[4] += w1 * s1;
+      n[5] += w1 * s2;
+      n[6] += w2 * s0;
+      n[7] += w2 * s1;
+      n[8] += w2 * s2;
+    }
+    double* h = &grad_[9 * static_cast<std::size_t>(i)];
+    mat_mul(n, &kinv_[9 * static_cast<std::size_t>(i)], h); // zero for unsupported points
+    green_from_gradient(h, &strain_[6 * static_cast<std::size_t>(i)]);
+  }
+}
+
+// Eq. 9 on every intact bond of the owned rows: E_b = (E_i + E_n)/2 (a + b == b + a in IEEE,
+// so both ends decide identically), E_eq^2 = 3/2 E_b':E_b'.
+void CorrespondenceTerm::equivalent_strain_failure() {
+  Vec local;
+  PetscScalar* e = nullptr;
+  check(VecGetArray(strain_vec_, &e), "VecGetArray");
+  std::copy(strain_.begin(), strain_.end(), e);
+  check(VecRestoreArray(strain_vec_, &e), "VecRestoreArray");
+  check(VecGhostUpdateBegin(strain_vec_, INSERT_VALUES, SCATTER_FORWARD), "VecGhostUpdateBegin");
+  check(VecGhostUpdateEnd(strain_vec_, INSERT_VALUES, SCATTER_FORWARD), "VecGhostUpdateEnd");
+  check(VecGhostGetLocalForm(strain_vec_, &local), "VecGhostGetLocalForm");
+  const PetscScalar* strain = nullptr;
+  check(VecGetArrayRead(local, &strain), "VecGetArrayRead");
+  const long* offset = d_.bond_offset.data();
+  const std::int32_t* neighbor = d_.bond_neighbor.data();
+  std::uint8_t* intact = d_.bond_intact.data();
+  const double limit = critical_equivalent_strain_ * critical_equivalent_strain_;
+  for (std::int32_t i : rows_) {
+    const double* ei = strain + 6 * i;
+    for (long b = offset[i]; b < offset[i + 1]; ++b) {
+      if (!intact[b]) continue;
+      const double* en = strain + 6 * static_cast<long>(neighbor[b]);
+      const double a0 = 0.5 * (ei[0] + en[0]), a1 = 0.5 * (ei[1] + en[1]),
+                   a2 = 0.5 * (ei[2] + en[2]);
+      const double a3 = 0.5 * (ei[3] + en[3]), a4 = 0.5 * (ei[4] + en[4]),
+                   a5 = 0.5 * (ei[5] + en[5]);
+      const double mean = (a0 + a1 + a2) / 3.0;
+      const double d0 = a0 - mean, d1 = a1 - mean, d2 = a2 - mean;
+      const double eq2 = 1.5 * (d0 * d0 + d1 * d1 + d2 * d2 + 2.0 * (a3 * a3 + a4 * a4 + a5 * a5));
+      if (eq2 > limit) {
+        intact[b] = 0;
+        lost_bond_[i] = 1;
+      }
+    }
+  }
+  check(VecRestoreArrayRead(local, &strain), "VecRestoreArrayRead");
+  check(VecGhostRestoreLocalForm(strain_vec_, &local), "VecGhostRestoreLocalForm");
+}
+
+// Per-point stress and A = P K^-1 (+ stabilisation data) into the exchange block (owned part).
+template <StabilizationKind Stab> void CorrespondenceTerm::stress_pass(double* block) {
+  const int bs = block_size_;
+  for (std::int32_t i : rows_) {
+    double* out = block + static_cast<std::size_t>(bs) * static_cast<std::size_t>(i);
+    const double* h = &grad_[9 * static_cast<std::size_t>(i)];
+    const double* kinv = &kinv_[9 * static_cast<std::size_t>(i)];
+    if (unsupported_[i]) {
+      std::fill(out, out + bs, 0.0);
+      continue;
+    }
+    double s[9], p[9];
+    hooke(&strain_[6 * static_cast<std::size_t>(i)], lambda_, mu_, s);
+    const double f[9] = {1.0 + h[0], h[1], h[2], h[3], 1.0 + h[4], h[5], h[6], h[7], 1.0 + h[8]};
+    if (stress_ == StressMeasure::Paper) {
+      // P = J sigma F^-T = sigma cof(F): no division, finite even where J -> 0.
+      const double cof[9] = {
+          f[4] * f[8] - f[5] * f[7], f[5] * f[6] - f[3] * f[8], f[3] * f[7] - f[4] * f[6],
+          f[2] * f[7] - f[1] * f[8], f[0] * f[8] - f[2] * f[6], f[1] * f[6] - f[0] * f[7],
+          f[1] * f[5] - f[2] * f[4], f[2] * f[3] - f[0] * f[5], f[0] * f[4] - f[1] * f[3]};
+      mat_mul(s, cof, p);
+    } else {
+      mat_mul(f, s, p);
+    }
+    mat_mul(p, kinv, out);
+    if constexpr (Stab != StabilizationKind::None) std::copy(h, h + 9, out + 9);
+    if constexpr (Stab == StabilizationKind::Littlewood || Stab == StabilizationKind::Silling2017)
+      out[18] = stab_scale_[i];
+    if constexpr (Stab == StabilizationKind::Wan2019) {
+      // G C:K^-1 = G (lambda tr(K^-1) I + 2 mu K^-1), symmetric: xx yy zz yz xz xy.
+      const double g = stab_coefficient_, tr = lambda_ * (kinv[0] + kinv[4] + kinv[8]);
+      out[18] = g * (tr + 2.0 * mu_ * kinv[0]);
+      out[19] = g * (tr + 2.0 * mu_ * kinv[4]);
+      out[20] = g * (tr + 2.0 * mu_ * kinv[8]);
+      out[21] = g * 2.0 * mu_ * kinv[5];
+      out[22] = g * 2.0 * mu_ * kinv[2];
+      out[23] = g * 2.0 * mu_ * kinv[1];
+    }
+  }
+}
+
+// Pass 2: f_i = sum_n w (A_i + A_n) xi V_n (Eq. 10 with Eq. 6), plus the stabilisation pair
+// force (T_i<xi_in> - T_n<xi_ni>) V_n with z_in = eta - H_i xi and z_ni = -eta + H_n xi.
+template <StabilizationKind Stab>
+void CorrespondenceTerm::force_pass(const double* block, const double* u, double* force) {
+  const long* offset = d_.bond_offset.data();
+  const std::int32_t* neighbor = d_.bond_neighbor.data();
+  const std::uint8_t* intact = d_.bond_intact.data();
+  const double* x = d_.x.data();
+  const double* weight = weight_.data();
+  [[maybe_unused]] const double* length = d_.bond_length.data();
+  const long bs = block_size_;
+  for (std::int32_t i : rows_) {
+    const double* ai = block + bs * i;
+    const double xi0 = x[3 * i], xi1 = x[3 * i + 1], xi2 = x[3 * i + 2];
+    [[maybe_unused]] const double ui0 = u[3 * i], ui1 = u[3 * i + 1], ui2 = u[3 * i + 2];
+    double f0 = 0.0, f1 = 0.0, f2 = 0.0;
+    for (long b = offset[i]; b < offset[i + 1]; ++b) {
+      if (!intact[b]) continue;
+      const std::int32_t j = neighbor[b];
+      const double* an = block + bs * j;
+      const double s0 = x[3 * j] - xi0, s1 = x[3 * j + 1] - xi1, s2 = x[3 * j + 2] - xi2;
+      const double w = weight[b];
+      f0 += w * ((ai[0] + an[0]) * s0 + (ai[1] + an[1]) * s1 + (ai[2] + an[2]) * s2);
+      f1 += w * ((ai[3] + an[3]) * s0 + (ai[4] + an[4]) * s1 + (ai[5] + an[5]) * s2);
+      f2 += w * ((ai[6] + an[6]) * s0 + (ai[7] + an[7]) * s1 + (ai[8] + an[8]) * s2);
+      if constexpr (Stab != StabilizationKind::None) {
+        const double e0 = u[3 * j] - ui0, e1 = u[3 * j + 1] - ui1, e2 = u[3 * j + 2] - ui2;
+        const double* hi = ai + 9;
+        const double* hn = an + 9;
+        // z_in and z_ni (non-affine parts of the bond as seen from each end).
+        const double zi0 = e0 - (hi[0] * s0 + hi[1] * s1 + hi[2] * s2);
+        const double zi1 = e1 - (hi[3] * s0 + hi[4] * s1 + hi[5] * s2);
+        const double zi2 = e2 - (hi[6] * s0 + hi[7] * s1 + hi[8] * s2);
+        const double zn0 = -e0 + (hn[0] * s0 + hn[1] * s1 + hn[2] * s2);
+        const double zn1 = -e1 + (hn[3] * s0 + hn[4] * s1 + hn[5] * s2);
+        const double zn2 = -e2 + (hn[6] * s0 + hn[7] * s1 + hn[8] * s2);
+        if constexpr (Stab == StabilizationKind::Silling2017) {
+          const double ki = ai[18], kn = an[18], c = w / length[b];
+          f0 += c * (ki * zi0 - kn * zn0);
+          f1 += c * (ki * zi1 - kn * zn1);
+          f2 += c * (ki * zi2 - kn * zn2);
+        } else if constexpr (Stab == StabilizationKind::Littlewood) {
+          // Peridigm's hourglass force: only the part along the deformed bond direction.
+          const double y0 = s0 + e0, y1 = s1 + e1, y2 = s2 + e2;
+          const double yy = y0 * y0 + y1 * y1 + y2 * y2;
+          if (yy > 0.0) {
+            const double ki = ai[18], kn = an[18];
+            const double along =
+                (ki * (zi0 * y0 + zi1 * y1 + zi2 * y2) - kn * (zn0 * y0 + zn1 * y1 + zn2 * y2));
+            const double c = w / length[b] * along / yy;
+            f0 += c * y0;
+            f1 += c * y1;
+            f2 += c * y2;
+          }
+        } else if constexpr (Stab == StabilizationKind::Wan2019) {
+          const double* ci = ai + 18;
+          const double* cn = an + 18;
+          f0 += w * (ci[0] * zi0 + ci[5] * zi1 + ci[4] * zi2 -
+                     (cn[0] * zn0 + cn[5] * zn1 + cn[4] * zn2));
+          f1 += w * (ci[5] * zi0 + ci[1] * zi1 + ci[3] * zi2 -
+                     (cn[5] * zn0 + cn[1] * zn1 + cn[3] * zn2));
+          f2 += w * (ci[4] * zi0 + ci[3] * zi1 + ci[2] * zi2 -
+                     (cn[4] * zn0 + cn[3] * zn1 + cn[2] * zn2));
+        }
+      }
+    }
+    force[3 * i] += f0;
+    force[3 * i + 1] += f1;
+    force[3 * i + 2] += f2;
+  }
+}
+
+void CorrespondenceTerm::add_forces(ForceInput& in) {
+  // Pass 1 (u ghosts are current): deformation of the owned rows; stretch failure inline.
+  if (failure_ == FailureKind::CriticalStretch)
+    deformation_pass<true>(rows_.data(), rows_.size(), in.u);
+  else
+    deformation_pass<false>(rows_.data(), rows_.size(), in.u);
+  if (failure_ == FailureKind::EquivalentStrain) equivalent_strain_failure();
+  if (failure_ != FailureKind::None) {
+    // Points that lost bonds this step: new K^-1 (and unsupported test), then F again.
+    lost_rows_.clear();
+    for (std::int32_t i : rows_)
+      if (lost_bond_[i]) {
+        lost_bond_[i] = 0;
+        lost_rows_.push_back(i);
+        compute_shape_tensor(i);
+      }
+    if (!lost_rows_.empty()) deformation_pass<false>(lost_rows_.data(), lost_rows_.size(), in.u);
+  }
+
+  PetscScalar* block = nullptr;
+  check(VecGetArray(block_vec_, &block), "VecGetArray");
+  switch (stab_) {
+  case StabilizationKind::None:
+    stress_pass<StabilizationKind::None>(block);
+    break;
+  case StabilizationKind::Littlewood:
+    stress_pass<StabilizationKind::Littlewood>(block);
+    break;
+  case StabilizationKind::Silling2017:
+    stress_pass<StabilizationKind::Silling2017>(block);
+    break;
+  case StabilizationKind::Wan2019:
+    stress_pass<StabilizationKind::Wan2019>(block);
+    break;
+  }
+  check(VecRestoreArray(block_vec_, &block), "VecRestoreArray");
+  check(VecGhostUpdateBegin(block_vec_, INSERT_VALUES, SCATTER_FORWARD), "VecGhostUpdateBegin");
+  double energy = 0.0;
+  if (in.want_energy) // W = 1/2 E:C:E per point (overlaps the exchange)
+    for (std::int32_t i : rows_) {
+      const double* e = &strain_[6 * static_cast<std::size_t>(i)];
+      const double tr = e[0] + e[1] + e[2];
+      const double ee =
+          e[0] * e[0] + e[1] * e[1] + e[2] * e[2] + 2.0 * (e[3] * e[3] + e[4] * e[4] + e[5] * e[5]);
+      energy += (0.5 * lambda_ * tr * tr + mu_ * ee) * d_.volume[i];
+    }
+  check(VecGhostUpdateEnd(block_vec_, INSERT_VALUES, SCATTER_FORWARD), "VecGhostUpdateEnd");
+
+  // Pass 2: force on the owned rows from A (and stabilisation data) of both bond ends.
+  Vec local;
+  check(VecGhostGetLocalForm(block_vec_, &local), "VecGhostGetLocalForm");
+  const PetscScalar* all = nullptr;
+  check(VecGetArrayRead(local, &all), "VecGetArrayRead");
+  switch (stab_) {
+  case StabilizationKind::None:
+    force_pass<StabilizationKind::None>(all, in.u, in.force);
+    break;
+  case StabilizationKind::Littlewood:
+    force_pass<StabilizationKind::Littlewood>(all, in.u, in.force);
+    break;
+  case StabilizationKind::Silling2017:
+    force_pass<StabilizationKind::Silling2017>(all, in.u, in.force);
+    break;
+  case StabilizationKind::Wan2019:
+    force_pass<StabilizationKind::Wan2019>(all, in.u, in.force);
+    break;
+  }
+  check(VecRestoreArrayRead(local, &all), "VecRestoreArrayRead");
+  check(VecGhostRestoreLocalForm(block_vec_, &local), "VecGhostRestoreLocalForm");
+  in.energy += energy;
+}
+
+// Linearised about the reference state, a plane wave u = a exp(i k.x) at an interior point
+// gives rho w^2 a = (C:(a (x) g)) g with g(k) = K^-1 sum w sin(k.xi) xi V, so
+// w_c <= c_p |g|max and |g| <= ||K^-1||_2 sum w |xi| V. Bond springs of stiffness kappa (the
+// stabilisation) add w_s^2 = 2 sum kappa V / rho (the Eq. 16 form). Symplectic Euler and
+// velocity Verlet are stable for w dt < 2: dt = 2 / sqrt(w_c^2 + w_s^2), minimum over points.
+double CorrespondenceTerm::stable_dt() const {
+  const double p_modulus = lambda_ + 2.0 * mu_;
+  double local = std::numeric_limits<double>::infinity();
+  for (std::int32_t i : rows_) {
+    if (unsupported_[i]) continue;
+    double moment = 0.0, spring = 0.0;
+    const double* kinv = &kinv_[9 * static_cast<std::size_t>(i)];
+    double c1_norm = 0.0;
+    if (stab_ == StabilizationKind::Wan2019)
+      c1_norm = stab_coefficient_ * (std::abs(lambda_ * (kinv[0] + kinv[4] + kinv[8])) +
+                                     2.0 * mu_ * max_symmetric_eigenvalue(kinv));
+    for (long b = d_.bond_offset[i]; b < d_.bond_offset[i + 1]; ++b) {
+      if (!d_.bond_intact[b]) continue;
+      moment += weight_[b] * d_.bond_length[b];
+      if (stab_ == StabilizationKind::Littlewood || stab_ == StabilizationKind::Silling2017)
+        spring += 2.0 * stab_scale_[i] * weight_[b] / d_.bond_length[b]; // both ends' springs
+      else if (stab_ == StabilizationKind::Wan2019)
+        spring += 2.0 * c1_norm * weight_[b];
+    }
+    const double g = max_symmetric_eigenvalue(kinv) * moment;
+    const double w2 = p_modulus * g * g / density_ + 2.0 * spring / density_;
+    if (w2 > 0.0) local = std::min(local, 2.0 / std::sqrt(w2));
+  }
+  double global = local;
+  MPI_Allreduce(&local, &global, 1, MPI_DOUBLE, MPI_MIN, d_.comm);
+  return global;
+}
+
+double CorrespondenceTerm::memory_bytes() const {
+  const double n = static_cast<double>(d_.n_owned), nl = static_cast<double>(d_.n_local());
+  return static_cast<double>(omega_.size() + weight_.size()) * 8.0 + n * (9 + 9 + 6 + 1) * 8.0 +
+         n * 2.0 + nl * block_size_ * 8.0 +
+         (failure_ == FailureKind::EquivalentStrain ? nl * 6 * 8.0 : 0.0);
+}
+
+bool CorrespondenceTerm::provides_field(const std::string& name) const {
+  return name == "von_mises_stress";
+}
+
+void CorrespondenceTerm::deformation_gradient(long i, double F[9]) const {
+  const double* h = &grad_[9 * static_cast<std::size_t>(i)];
+  for (int k = 0; k < 9; ++k) F[k] = h[k] + (k % 4 == 0 ? 1.0 : 0.0);
+}
+
+void CorrespondenceTerm::green_strain(long i, double E[6]) const {
+  std::copy_n(&strain_[6 * static_cast<std::size_t>(i)], 6, E);
+}
+
+void CorrespondenceTerm::cauchy_stress(long i, double sigma[9]) const {
+  if (unsupported_[i]) {
+    std::fill(sigma, sigma + 9, 0.0);
+    return;
+  }
+  double s[9];
+  hooke(&strain_[6 * static_cast<std::size_t>(i)], lambda_, mu_, s);
+  if (stress_ == StressMeasure::Paper) { // the paper takes C:E as the Cauchy stress
+    std::copy(s, s + 9, sigma);
+    return;
+  }
+  double f[9], fs[9];
+  deformation_gradient(i, f);
+  const double j = f[0] * (f[4] * f[8] - f[5] * f[7]) - f[1] * (f[3] * f[8] - f[5] * f[6]) +
+                   f[2] * (f[3] * f[7] - f[4] * f[6]);
+  mat_mul(f, s, fs);
+  for (int r = 0; r < 3; ++r)
+    for (int c = 0; c < 3; ++c)
+      sigma[3 * r + c] = j > 0.0 ? (fs[3 * r] * f[3 * c] + fs[3 * r + 1] * f[3 * c + 1] +
+                                    fs[3 * r + 2] * f[3 * c + 2]) /
+                                       j
+                                 : 0.0;
+}
+
+void CorrespondenceTerm::point_field(const std::string& name, std::vector<double>& owned) const {
+  if (name != "von_mises_stress") return;
+  if (owned.size() != static_cast<std::size_t>(d_.n_owned))
+    owned.assign(static_cast<std::size_t>(d_.n_owned), 0.0);
+  for (std::int32_t i : rows_) {
+    double s[9];
+    cauchy_stress(i, s);
+    const double a = s[0] - s[4], b = s[4] - s[8], c = s[8] - s[0];
+    owned[i] =
+        std::sqrt(0.5 * (a * a + b * b + c * c) + 3.0 * (s[1] * s[1] + s[2] * s[2] + s[5] * s[5]));
+  }
+}
+
+long CorrespondenceTerm::unsupported_points() const {
+  long local = 0;
+  for (std::int32_t i : rows_) local += unsupported_[i];
+  long global = 0;
+  MPI_Allreduce(&local, &global, 1, MPI_LONG, MPI_SUM, d_.comm);
+  return global;
+}
+
+} // namespace icepd

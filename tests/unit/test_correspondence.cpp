@@ -1,0 +1,608 @@
+// Correspondence model against independent answers: exactness of F for affine fields (the
+// K^-1 of truncated families), equilibrium of interior points, rigid rotation, Hooke's law and
+// Poisson contraction of a relaxed stretched block, the bar wave speed sqrt(E / rho), the
+// equivalent-strain (Eq. 9) and critical-stretch failure thresholds computed here by hand,
+// unsupported points, zero-energy modes with and without stabilisation, and the stable dt.
+#include "icepd/correspondence.hpp"
+#include "icepd/solver.hpp"
+
+#include <gtest/gtest.h>
+
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+#include <memory>
+#include <numbers>
+#include <random>
+#include <string>
+
+using namespace icepd;
+
+namespace {
+
+constexpr double kDx = 0.01;
+
+struct Options {
+  double lx = 0.17, ly = 0.17, lz = 0.17;
+  double youngs = 1.2e8, nu = 0.3, density = 900.0;
+  std::string influence = "constant", stress = "paper", failure = "{type: none}",
+              stabilization = "{type: none}";
+  double dx = kDx;
+};
+
+std::string scene_text(const Options& o) {
+  char buf[1024];
+  std::snprintf(buf, sizeof buf,
+                "name: corr-unit\n"
+                "lattice: {spacing: %.17g, horizon_factor: 3.015}\n"
+                "materials:\n"
+                "  ice: {model: correspondence, density: %.17g, youngs_modulus: %.17g,\n"
+                "        poisson_ratio: %.17g, influence: %s, stress: %s, failure: %s,\n"
+                "        stabilization: %s}\n"
+                "bodies:\n"
+                "  - {name: block, material: ice, shape: {type: box, min: [0, 0, 0], "
+                "max: [%.17g, %.17g, %.17g]}}\n"
+                "time: {steps: 1}\n",
+                o.dx, o.density, o.youngs, o.nu, o.influence.c_str(), o.stress.c_str(),
+                o.failure.c_str(), o.stabilization.c_str(), o.lx, o.ly, o.lz);
+  return buf;
+}
+
+// One rank owns everything: Domain + term without a Solver, so tests drive u directly.
+struct Block {
+  Options opt;
+  Scene scene;
+  PointCloud cloud;
+  std::unique_ptr<Domain> domain;
+  std::unique_ptr<CorrespondenceTerm> term;
+
+  explicit Block(const Options& o) : opt(o), scene(parse_scene(scene_text(o), "corr-unit")) {
+    cloud = discretize(scene);
+    std::vector<int> owner(static_cast<std::size_t>(cloud.size), 0);
+    domain = std::make_unique<Domain>(MPI_COMM_SELF, scene, cloud, owner, std::vector<long>{});
+    term = std::make_unique<CorrespondenceTerm>(scene, *domain, 0);
+  }
+  long n() const { return domain->n_owned; }
+  const double* x(long i) const { return &domain->x[3 * i]; }
+  // Distance from the nearest face's layer of cell centres, in lattice layers (0 = surface).
+  long depth(long i) const {
+    const double l[3] = {opt.lx, opt.ly, opt.lz};
+    double d = 1e300;
+    for (int a = 0; a < 3; ++a)
+      d = std::min({d, x(i)[a] - 0.5 * opt.dx, l[a] - 0.5 * opt.dx - x(i)[a]});
+    return std::lround(d / opt.dx);
+  }
+  std::vector<double> force(const std::vector<double>& u, double* energy = nullptr) {
+    std::vector<double> f(u.size(), 0.0);
+    ForceInput in;
+    in.u = u.data();
+    in.force = f.data();
+    in.want_energy = energy != nullptr;
+    term->add_forces(in);
+    if (energy) *energy = in.energy;
+    return f;
+  }
+  // u = H x for a 3x3 H (row-major).
+  std::vector<double> affine(const double h[9]) const {
+    std::vector<double> u(static_cast<std::size_t>(3 * n()), 0.0);
+    for (long i = 0; i < n(); ++i)
+      for (int a = 0; a < 3; ++a)
+        for (int b = 0; b < 3; ++b) u[3 * i + a] += h[3 * a + b] * x(i)[b];
+    return u;
+  }
+  long intact_bonds() const {
+    long c = 0;
+    for (auto v : domain->bond_intact) c += v;
+    return c;
+  }
+};
+
+double norm3(const double* v) {
+  return std::sqrt(v[0] * v[0] + v[1] * v[1] + v[2] * v[2]);
+}
+
+// Every neighbour of an interior point has a complete family: depth >= 2 horizons (delta =
+// 3.015 dx reaches 3 layers, so a complete family needs depth >= 4, its neighbours >= 7).
+constexpr long kInteriorDepth = 7;
+
+} // namespace
+
+// u = H x: the discrete K^-1 of each (possibly truncated) family makes F = I + H exact at
+// EVERY point; forces vanish where all neighbours' families are complete.
+TEST(CorrespondencePatch, AffineExactEverywhereZeroInteriorForce) {
+  for (const char* influence : {"constant", "inverse", "gaussian"})
+    for (const char* stress : {"paper", "svk"}) {
+      Options o;
+      o.influence = influence;
+      o.stress = stress;
+      Block blk(o);
+      const double h[9] = {1e-3, 2e-4, -3e-4, -1e-4, -5e-4, 4e-4, 2e-4, 1e-4, 7e-4};
+      const std::vector<double> f = blk.force(blk.affine(h));
+      double worst_f = 0.0, worst_interior = 0.0, surface = 0.0;
+      long interior = 0;
+      for (long i = 0; i < blk.n(); ++i) {
+        double F[9];
+        blk.term->deformation_gradient(i, F);
+        for (int k = 0; k < 9; ++k)
+          worst_f = std::max(worst_f, std::abs(F[k] - h[k] - (k % 4 == 0 ? 1.0 : 0.0)));
+        const double mag = norm3(&f[3 * i]);
+        if (blk.depth(i) >= kInteriorDepth) {
+          ++interior;
+          worst_interior = std::max(worst_interior, mag);
+        }
+        if (blk.depth(i) == 0) surface = std::max(surface, mag);
+      }
+      SCOPED_TRACE(std::string(influence) + "/" + stress);
+      EXPECT_LT(worst_f, 1e-12);
+      ASSERT_GT(interior, 0);
+      ASSERT_GT(surface, 0.0); // the surface is loaded: the check below discriminates
+      EXPECT_LT(worst_interior, 1e-10 * surface);
+    }
+}
+
+// u = (R - I) x: F = R exactly, Green strain zero, no stress, no force anywhere.
+TEST(CorrespondencePatch, RigidRotationNoStrainNoForce) {
+  for (const char* stress : {"paper", "svk"}) {
+    Options o;
+    o.lx = o.ly = o.lz = 0.09;
+    o.stress = stress;
+    Block blk(o);
+    const double a = 0.5, c = std::cos(a), s = std::sin(a); // 29 degrees about (1,1,1)/sqrt3
+    const double n[3] = {1 / std::sqrt(3.0), 1 / std::sqrt(3.0), 1 / std::sqrt(3.0)};
+    double h[9];
+    for (int r = 0; r < 3; ++r)
+      for (int k = 0; k < 3; ++k) {
+        const double cross = r == k ? 0.0 : ((k == (r + 1) % 3) ? -n[3 - r - k] : n[3 - r - k]);
+        h[3 * r + k] = (r == k ? c : 0.0) + (1 - c) * n[r] * n[k] + s * cross - (r == k ? 1 : 0);
+      }
+    // Reference: a 1e-4 stretch of the same block gives surface forces of this size.
+    const double stretch[9] = {1e-4, 0, 0, 0, 0, 0, 0, 0, 0};
+    const std::vector<double> f_ref = blk.force(blk.affine(stretch));
+    double ref = 0.0;
+    for (long i = 0; i < blk.n(); ++i) ref = std::max(ref, norm3(&f_ref[3 * i]));
+    const std::vector<double> f = blk.force(blk.affine(h));
+    double worst_e = 0.0, worst_f = 0.0;
+    for (long i = 0; i < blk.n(); ++i) {
+      double e[6];
+      blk.term->green_strain(i, e);
+      for (double v : e) worst_e = std::max(worst_e, std::abs(v));
+      worst_f = std::max(worst_f, norm3(&f[3 * i]));
+    }
+    SCOPED_TRACE(stress);
+    EXPECT_LT(worst_e, 1e-12);
+    EXPECT_LT(worst_f, 1e-7 * ref); // round-off of 1e-16 strains against a 1e-4 strain
+  }
+}
+
+// Strain energy of an affine state: sum_i 1/2 E:C:E V_i with E = 1/2 (F^T F - I) by hand.
+TEST(CorrespondenceEnergy, AffineStrainEnergy) {
+  Options o;
+  o.lx = o.ly = o.lz = 0.06;
+  Block blk(o);
+  const double h[9] = {1e-3, 2e-4, 0, 0, -4e-4, 1e-4, 3e-4, 0, 2e-4};
+  double energy = 0.0;
+  blk.force(blk.affine(h), &energy);
+  double e[3][3];
+  for (int a = 0; a < 3; ++a)
+    for (int b = 0; b < 3; ++b) {
+      double ftf = 0.0;
+      for (int k = 0; k < 3; ++k) ftf += (h[3 * k + a] + (k == a)) * (h[3 * k + b] + (k == b));
+      e[a][b] = 0.5 * (ftf - (a == b));
+    }
+  const double mu = o.youngs / (2 * (1 + o.nu)),
+               lambda = o.youngs * o.nu / ((1 + o.nu) * (1 - 2 * o.nu));
+  double ee = 0.0;
+  for (int a = 0; a < 3; ++a)
+    for (int b = 0; b < 3; ++b) ee += e[a][b] * e[a][b];
+  const double tr = e[0][0] + e[1][1] + e[2][2];
+  const double expected = (0.5 * lambda * tr * tr + mu * ee) * o.lx * o.ly * o.lz;
+  EXPECT_NEAR(energy, expected, 1e-9 * expected);
+}
+
+namespace {
+
+// Damped explicit relaxation (test-side integrator) with the x displacement prescribed on the
+// three end layers: returns u at rest.
+std::vector<double> relax_stretched(Block& blk, double eps, long steps) {
+  const long n = blk.n();
+  std::vector<double> u(3 * n, 0.0), v(3 * n, 0.0);
+  std::vector<char> held(n, 0);
+  const double xmid = 0.5 * blk.opt.lx;
+  for (long i = 0; i < n; ++i) {
+    u[3 * i] = eps * (blk.x(i)[0] - xmid); // start from uniaxial strain: no lateral contraction
+    held[i] = blk.x(i)[0] < 3 * kDx || blk.x(i)[0] > blk.opt.lx - 3 * kDx;
+  }
+  const double dt = 0.8 * blk.term->stable_dt();
+  const double c = std::sqrt(blk.opt.youngs / blk.opt.density);
+  const double gamma = 2.0 * (std::numbers::pi * c / blk.opt.lx) * 0.5; // ~ critical, mode 1
+  for (long s = 0; s < steps; ++s) {
+    const std::vector<double> f = blk.force(u);
+    for (long i = 0; i < n; ++i)
+      for (int a = 0; a < 3; ++a) {
+        if (held[i] && a == 0) continue;
+        double& vi = v[3 * i + a];
+        vi = vi * (1.0 - gamma * dt) + dt * f[3 * i + a] / blk.opt.density;
+        u[3 * i + a] += dt * vi;
+      }
+  }
+  return u;
+}
+
+// Least-squares slope of values against coordinates.
+double slope(const std::vector<double>& xs, const std::vector<double>& ys) {
+  double mx = 0, my = 0;
+  for (std::size_t k = 0; k < xs.size(); ++k) mx += xs[k], my += ys[k];
+  mx /= static_cast<double>(xs.size());
+  my /= static_cast<double>(xs.size());
+  double sxy = 0, sxx = 0;
+  for (std::size_t k = 0; k < xs.size(); ++k)
+    sxy += (xs[k] - mx) * (ys[k] - my), sxx += (xs[k] - mx) * (xs[k] - mx);
+  return sxy / sxx;
+}
+
+} // namespace
+
+// Ends pulled in x (lateral faces and the ends' lateral motion free), relaxed to rest: the
+// interior is in uniaxial stress, so sigma_xx / eps_xx = E and eps_yy / eps_xx = -nu (Hooke).
+TEST(CorrespondenceHooke, UniaxialStretchInterior) {
+  Options o;
+  o.lx = 0.25;
+  o.ly = o.lz = 0.09;
+  Block blk(o);
+  const double eps = 1e-4;
+  const std::vector<double> u = relax_stretched(blk, eps, 1500);
+  blk.force(u); // point stresses of the relaxed state
+  std::vector<double> xs, uxs, ys, uys, zs, uzs;
+  double sigma = 0.0;
+  long count = 0;
+  for (long i = 0; i < blk.n(); ++i) {
+    const double* p = blk.x(i);
+    if (std::abs(p[0] - 0.5 * o.lx) > 0.045) continue; // middle third, away from the grips
+    xs.push_back(p[0]);
+    uxs.push_back(u[3 * i]);
+    ys.push_back(p[1]);
+    uys.push_back(u[3 * i + 1]);
+    zs.push_back(p[2]);
+    uzs.push_back(u[3 * i + 2]);
+    if (blk.depth(i) >= 4) { // complete families
+      double s[9];
+      blk.term->cauchy_stress(i, s);
+      sigma += s[0];
+      ++count;
+    }
+  }
+  ASSERT_GT(count, 0);
+  const double exx = slope(xs, uxs), eyy = slope(ys, uys), ezz = slope(zs, uzs);
+  sigma /= static_cast<double>(count);
+  std::printf("uniaxial: eps_xx %.6g  -eps_yy/eps_xx %.5f  -eps_zz/eps_xx %.5f  "
+              "sigma_xx/(E eps_xx) %.5f\n",
+              exx, -eyy / exx, -ezz / exx, sigma / (o.youngs * exx));
+  EXPECT_NEAR(-eyy / exx, o.nu, 0.03 * o.nu);
+  EXPECT_NEAR(-ezz / exx, o.nu, 0.03 * o.nu);
+  EXPECT_NEAR(sigma / (o.youngs * exx), 1.0, 0.03);
+}
+
+namespace {
+
+// Step wave in a bar: the xmin end (3 layers) moves at v0 from t = 0. Returns the speed of
+// the half-amplitude point of the cross-section-averaged v_x between two times.
+double bar_wave_speed(double dx) {
+  Options o;
+  o.dx = dx;
+  o.lx = 0.8;
+  o.ly = o.lz = 0.08;
+  o.nu = 0.0; // no Poisson coupling: the bar and plane-wave speeds are both sqrt(E / rho)
+  Block blk(o);
+  const long n = blk.n();
+  const long nx = std::lround(o.lx / dx);
+  std::vector<double> u(3 * n, 0.0), v(3 * n, 0.0);
+  const double v0 = 1e-3;
+  std::vector<char> driven(n, 0);
+  for (long i = 0; i < n; ++i) {
+    driven[i] = blk.x(i)[0] < 3 * dx;
+    if (driven[i]) v[3 * i] = v0;
+  }
+  const double c = std::sqrt(o.youngs / o.density);
+  const double dt = 0.5 * blk.term->stable_dt();
+  const auto front = [&]() {
+    std::vector<double> mean(nx, 0.0), cnt(nx, 0.0);
+    for (long i = 0; i < n; ++i) {
+      const long k = std::lround(blk.x(i)[0] / dx - 0.5);
+      mean[k] += v[3 * i];
+      cnt[k] += 1;
+    }
+    for (long k = 0; k < nx; ++k) mean[k] /= cnt[k];
+    for (long k = nx - 1; k > 0; --k) // first crossing of v0/2 from the far end
+      if (mean[k - 1] >= 0.5 * v0 && mean[k] < 0.5 * v0)
+        return (k - 0.5 + (mean[k - 1] - 0.5 * v0) / (mean[k - 1] - mean[k])) * dx;
+    return 0.0;
+  };
+  double t = 0.0, t1 = 0.0, x1 = 0.0;
+  const double time1 = 0.25 * o.lx / c, time2 = 0.75 * o.lx / c;
+  while (t < time2) {
+    const std::vector<double> f = blk.force(u);
+    for (long i = 0; i < n; ++i)
+      for (int a = 0; a < 3; ++a) {
+        if (!driven[i]) v[3 * i + a] += dt * f[3 * i + a] / o.density;
+        u[3 * i + a] += dt * v[3 * i + a];
+      }
+    t += dt;
+    if (t1 == 0.0 && t >= time1) t1 = t, x1 = front();
+  }
+  return (front() - x1) / (t - t1);
+}
+
+} // namespace
+
+TEST(CorrespondenceWave, BarSpeedConvergesToSqrtEOverRho) {
+  const double c = std::sqrt(1.2e8 / 900.0);
+  const double err_coarse = std::abs(bar_wave_speed(0.02) / c - 1.0);
+  const double err_fine = std::abs(bar_wave_speed(0.01) / c - 1.0);
+  std::printf("bar wave speed error: dx 0.02 -> %.4f, dx 0.01 -> %.4f\n", err_coarse, err_fine);
+  EXPECT_LT(err_coarse, 0.05);
+  EXPECT_LT(err_fine, 0.025);
+  EXPECT_LT(err_fine, err_coarse);
+}
+
+namespace {
+
+// Equivalent strain (Eq. 9) of the Green strain of F = diag(1 + e, 1 - nu e, 1 - nu e).
+double uniaxial_equivalent_strain(double e, double nu) {
+  const double exx = 0.5 * ((1 + e) * (1 + e) - 1), eyy = 0.5 * ((1 - nu * e) * (1 - nu * e) - 1);
+  const double mean = (exx + 2 * eyy) / 3;
+  const double d0 = exx - mean, d1 = eyy - mean;
+  return std::sqrt(1.5 * (d0 * d0 + 2 * d1 * d1));
+}
+
+} // namespace
+
+// The uniaxial-stress state just under the predicted strain breaks nothing, just over it
+// breaks every bond (F and E are exact everywhere); bonds never heal; points without bonds
+// are unsupported, carry nothing and stay finite.
+TEST(CorrespondenceFailure, EquivalentStrainThresholdAndNoHealing) {
+  Options o;
+  o.lx = o.ly = o.lz = 0.07;
+  const double ecr = 0.0325;
+  o.failure = "{type: equivalent_strain, critical_equivalent_strain: 0.0325}";
+  Block blk(o);
+  double lo = 0.0, hi = 0.1; // bisection for E_eq(e*) = E_cr
+  for (int k = 0; k < 200; ++k) {
+    const double mid = 0.5 * (lo + hi);
+    (uniaxial_equivalent_strain(mid, o.nu) < ecr ? lo : hi) = mid;
+  }
+  const double estar = lo;
+  std::printf("predicted breaking strain %.6f (small-strain estimate E_cr/(1+nu) = %.6f)\n", estar,
+              ecr / (1 + o.nu));
+  const long bonds = blk.intact_bonds();
+  const auto state = [&](double e) {
+    const double h[9] = {e, 0, 0, 0, -o.nu * e, 0, 0, 0, -o.nu * e};
+    return blk.affine(h);
+  };
+  blk.force(state(0.999 * estar));
+  EXPECT_EQ(blk.intact_bonds(), bonds);
+  EXPECT_EQ(blk.term->unsupported_points(), 0);
+  std::vector<double> f = blk.force(state(1.001 * estar));
+  EXPECT_EQ(blk.intact_bonds(), 0);
+  EXPECT_EQ(blk.term->unsupported_points(), blk.n());
+  for (double v : f) EXPECT_EQ(v, 0.0); // free particles
+  f = blk.force(state(0.0));            // unloaded: no healing
+  EXPECT_EQ(blk.intact_bonds(), 0);
+  for (double v : f) ASSERT_TRUE(std::isfinite(v));
+}
+
+// Critical stretch: under u = (e x, 0, 0) a bond of direction n stretches by
+// sqrt((1+e)^2 n_x^2 + n_y^2 + n_z^2) - 1; exactly the bonds over s_c break.
+TEST(CorrespondenceFailure, CriticalStretchBreaksPredictedBonds) {
+  Options o;
+  o.lx = o.ly = o.lz = 0.07;
+  o.failure = "{type: critical_stretch, critical_stretch: 0.01}";
+  Block blk(o);
+  const double e = 0.0125;
+  long predicted = 0;
+  const Domain& d = *blk.domain;
+  for (long i = 0; i < blk.n(); ++i)
+    for (long b = d.bond_offset[i]; b < d.bond_offset[i + 1]; ++b) {
+      const double* xi = blk.x(i);
+      const double* xn = blk.x(d.bond_neighbor[b]);
+      const double l = d.bond_length[b], nx = (xn[0] - xi[0]) / l;
+      const double s = std::sqrt((1 + e) * (1 + e) * nx * nx + (1 - nx * nx)) - 1;
+      predicted += s > 0.01 ? 0 : 1;
+    }
+  const double h[9] = {e, 0, 0, 0, 0, 0, 0, 0, 0};
+  blk.force(blk.affine(h));
+  const long total = static_cast<long>(d.bond_intact.size());
+  EXPECT_EQ(blk.intact_bonds(), predicted);
+  EXPECT_GT(predicted, 0);     // some bonds survive (the lateral ones) ...
+  EXPECT_LT(predicted, total); // ... and some break: the threshold is exercised
+}
+
+// A one-layer plate: every family is coplanar, K is singular everywhere. The rule: such
+// points are unsupported (F = I, A = 0): no NaN, no force, all counted.
+TEST(CorrespondenceUnsupported, CoplanarFamiliesCarryNothing) {
+  Options o;
+  o.lx = o.ly = 0.08;
+  o.lz = 0.01;
+  Block blk(o);
+  EXPECT_EQ(blk.term->unsupported_points(), blk.n());
+  const double h[9] = {1e-3, 0, 0, 0, 0, 0, 0, 0, 0};
+  const std::vector<double> f = blk.force(blk.affine(h));
+  for (double v : f) EXPECT_EQ(v, 0.0);
+  std::vector<double> vm;
+  blk.term->point_field("von_mises_stress", vm);
+  for (double v : vm) EXPECT_EQ(v, 0.0);
+}
+
+// von Mises of the Cauchy stress: uniaxial stress sigma_xx gives |sigma_xx| (paper measure:
+// sigma = C:E of the exact Green strain).
+TEST(CorrespondenceField, VonMisesOfUniaxialStress) {
+  Options o;
+  o.lx = o.ly = o.lz = 0.06;
+  Block blk(o);
+  const double e = 1e-4, h[9] = {e, 0, 0, 0, -o.nu * e, 0, 0, 0, -o.nu * e};
+  blk.force(blk.affine(h));
+  ASSERT_TRUE(blk.term->provides_field("von_mises_stress"));
+  std::vector<double> vm;
+  blk.term->point_field("von_mises_stress", vm);
+  // Green strain of diag(1+e, 1-nu e, 1-nu e), then C:E, then von Mises, by hand.
+  const double exx = e + 0.5 * e * e, eyy = -o.nu * e + 0.5 * o.nu * o.nu * e * e;
+  const double mu = o.youngs / (2 * (1 + o.nu));
+  const double expected = 2 * mu * std::abs(exx - eyy); // sigma_xx - sigma_yy
+  for (long i = 0; i < blk.n(); ++i) EXPECT_NEAR(vm[i], expected, 1e-9 * expected);
+}
+
+namespace {
+
+// The lattice's zero-energy mode: u = d (-1)^(i+j+k) e_x (a checkerboard). Every family is
+// point-symmetric, so sum w eta (x) xi = 0 and F = I at every point with a complete family.
+std::vector<double> checkerboard(const Block& blk, double d) {
+  std::vector<double> u(3 * blk.n(), 0.0);
+  for (long i = 0; i < blk.n(); ++i) {
+    long s = 0;
+    for (int a = 0; a < 3; ++a) s += std::lround(blk.x(i)[a] / blk.opt.dx - 0.5);
+    u[3 * i] = s % 2 == 0 ? d : -d;
+  }
+  return u;
+}
+
+struct ModeResult {
+  double stiffness = 0.0;     // -f.u / |u|^2 over interior points (N/m^5 = Pa/m^2)
+  double min_amplitude = 0.0; // min over the steps of the deep checkerboard amplitude / d
+};
+
+// Restoring stiffness of the checkerboard at interior points, and its evolution in time with
+// an undamped test-side integrator.
+ModeResult checkerboard_mode(const std::string& stabilization, long steps) {
+  Options o;
+  o.lx = o.ly = o.lz = 0.19;
+  o.stabilization = stabilization;
+  Block blk(o);
+  const long n = blk.n();
+  const double d = 1e-6;
+  std::vector<double> u = checkerboard(blk, d), v(3 * n, 0.0);
+  const std::vector<double> sign = checkerboard(blk, 1.0);
+  std::vector<long> inner, deep; // deep: where the surface disturbance has not arrived yet
+  for (long i = 0; i < n; ++i) {
+    if (blk.depth(i) >= kInteriorDepth) inner.push_back(i);
+    if (blk.depth(i) >= 8) deep.push_back(i);
+  }
+  EXPECT_FALSE(deep.empty());
+  ModeResult r;
+  const double dt = 0.8 * blk.term->stable_dt();
+  r.min_amplitude = 1.0;
+  for (long s = 0; s < steps; ++s) {
+    const std::vector<double> f = blk.force(u);
+    if (s == 0) {
+      double fu = 0.0, uu = 0.0;
+      for (long i : inner) fu += f[3 * i] * u[3 * i], uu += u[3 * i] * u[3 * i];
+      r.stiffness = -fu / uu;
+    }
+    for (long i = 0; i < 3 * n; ++i) {
+      v[i] += dt * f[i] / o.density;
+      u[i] += dt * v[i];
+    }
+    double amp = 0.0;
+    for (long i : deep) amp += sign[3 * i] * u[3 * i];
+    r.min_amplitude = std::min(r.min_amplitude, amp / (d * static_cast<double>(deep.size())));
+  }
+  return r;
+}
+
+} // namespace
+
+// Without stabilisation the checkerboard has no restoring force in the interior and sits there
+// unchanged (until the surface disturbance arrives, ~1 layer per step); each stabilisation
+// gives it a restoring stiffness, so the deep amplitude starts to swing back at once.
+// (A single displaced point does not isolate the mode: it projects onto every wavelength.)
+TEST(CorrespondenceZeroEnergy, CheckerboardModeAndStabilisations) {
+  const long steps = 6;
+  const ModeResult none = checkerboard_mode("{type: none}", steps);
+  // Scale: the bond-based stiffness of the same lattice, sum over bonds of c / |xi| V.
+  const double c = 18 * (1.2e8 / (3 * (1 - 2 * 0.3))) / (std::numbers::pi * std::pow(0.03015, 4));
+  const double pmb_scale = c * 122 * 1e-6 / 0.02; // ~ sum_n c V / |xi| for 122 bonds
+  std::printf("checkerboard: none stiffness/scale %.2e min amplitude %.4f\n",
+              none.stiffness / pmb_scale, none.min_amplitude);
+  EXPECT_LT(std::abs(none.stiffness), 1e-9 * pmb_scale);
+  EXPECT_GT(none.min_amplitude, 0.99);
+  for (const char* stab :
+       {"{type: littlewood, coefficient: 0.1}", "{type: silling2017, coefficient: 0.1}",
+        "{type: wan2019, coefficient: 1}"}) {
+    const ModeResult r = checkerboard_mode(stab, steps);
+    std::printf("checkerboard: %s stiffness/scale %.3e min amplitude %.4f\n", stab,
+                r.stiffness / pmb_scale, r.min_amplitude);
+    SCOPED_TRACE(stab);
+    EXPECT_GT(r.stiffness, 1e-3 * pmb_scale);
+    EXPECT_LT(r.min_amplitude, 0.5);
+  }
+}
+
+namespace {
+
+// Random small displacement (all wavelengths), n steps at dt = factor * stable_dt();
+// returns max |u| at the end over max |u| at the start.
+double amplification(const std::string& stabilization, double factor, long steps) {
+  Options o;
+  o.lx = o.ly = o.lz = 0.09;
+  o.stabilization = stabilization;
+  Block blk(o);
+  const long n = blk.n();
+  std::mt19937 rng(7);
+  std::uniform_real_distribution<double> uni(-1e-7, 1e-7);
+  std::vector<double> u(3 * n), v(3 * n, 0.0);
+  for (double& x : u) x = uni(rng);
+  const double dt = factor * blk.term->stable_dt();
+  double start = 0.0, end = 0.0;
+  for (double x : u) start = std::max(start, std::abs(x));
+  for (long s = 0; s < steps; ++s) {
+    const std::vector<double> f = blk.force(u);
+    for (long i = 0; i < 3 * n; ++i) {
+      v[i] += dt * f[i] / o.density;
+      u[i] += dt * v[i];
+    }
+  }
+  for (double x : u) end = std::isfinite(x) ? std::max(end, std::abs(x)) : 1e300;
+  return end / start;
+}
+
+} // namespace
+
+// Largest eigenvalue of the linear operator -f(u)/rho by power iteration: the limit must not
+// exceed the exact 2 / w_max of the discrete system (it is a bound, not a guess).
+TEST(CorrespondenceStableDt, LimitIsBelowTheMeasuredExactLimit) {
+  for (const char* stab :
+       {"{type: none}", "{type: silling2017, coefficient: 1}", "{type: littlewood, coefficient: 1}",
+        "{type: wan2019, coefficient: 1}"}) {
+    Options o;
+    o.lx = o.ly = o.lz = 0.09;
+    o.stabilization = stab;
+    Block blk(o);
+    std::mt19937 rng(3);
+    std::uniform_real_distribution<double> uni(-1.0, 1.0);
+    std::vector<double> u(3 * blk.n());
+    for (double& x : u) x = 1e-9 * uni(rng);
+    double lambda = 0.0;
+    for (int it = 0; it < 300; ++it) {
+      const std::vector<double> f = blk.force(u);
+      double uu = 0.0, ff = 0.0;
+      for (std::size_t k = 0; k < u.size(); ++k) uu += u[k] * u[k], ff += f[k] * f[k];
+      lambda = std::sqrt(ff / uu) / o.density;
+      const double scale = 1e-9 / std::sqrt(ff / static_cast<double>(u.size()));
+      for (std::size_t k = 0; k < u.size(); ++k) u[k] = f[k] * scale;
+    }
+    const double exact = 2.0 / std::sqrt(lambda), limit = blk.term->stable_dt();
+    std::printf("%s: stable_dt %.4g s, measured 2/w_max %.4g s (ratio %.2f)\n", stab, limit, exact,
+                exact / limit);
+    SCOPED_TRACE(stab);
+    EXPECT_LE(limit, exact);
+  }
+}
+
+TEST(CorrespondenceStableDt, StableBelowLimitUnstableAbove) {
+  for (const char* stab : {"{type: none}", "{type: silling2017, coefficient: 1}"}) {
+    SCOPED_TRACE(stab);
+    const double below = amplification(stab, 0.9, 400);
+    const double above = amplification(stab, 3.0, 400);
+    std::printf("%s: amplification at 0.9x %.3g, at 3x %.3g\n", stab, below, above);
+    EXPECT_LT(below, 10.0);
+    EXPECT_GT(above, 1e6);
+  }
+}
