@@ -15,7 +15,7 @@ std::unique_ptr<ForceTerm> make_material_term(const Scene& scene, Domain& domain
   case ModelKind::LPS:
     return std::make_unique<LpsTerm>(scene, domain, m);
   case ModelKind::Correspondence:
-    break;
+    return std::make_unique<CorrespondenceTerm>(scene, domain, m);
   }
   scene.fail("materials." + mat.name + ".model",
              "expected a model this build implements (pmb, lps), found a model not built yet");
