@@ -111,14 +111,17 @@ double peak_time(const Probe& p) {
 
 // A Gaussian velocity pulse in the interior of a wide block travels as a plane P-wave at
 // c_P = sqrt((lambda + 2 mu)/rho) = sqrt(1.2 E / rho) for PMB's nu = 1/4 (400 m/s here),
-// until release waves from the free sides reach the centre line. Measured between two probes
-// on the centre line. Tolerance 6 %: lattice quadrature of a delta = 3 dx horizon without
-// partial-volume correction and the pulse's dispersion (width 5 dx) are the known errors.
+// until release waves from the free sides reach the centre line (the block is wide enough that
+// they arrive after the second probe). Measured between two probes on the centre line:
+// -0.6 % (the lattice's own long-wave speed, sum of V xi_x^4/|xi|^3, is +1.8 %; the pulse,
+// 5 dx wide, is slowed by dispersion). Tolerance 3 %. Lengths are in units of dx = 0.02 m
+// to keep the test at ~10^4 points; the answer does not depend on dx.
 TEST(PmbWave, PlaneWaveTravelsAtPWaveSpeed) {
-  const double dx = 0.01, width = 0.05, x0 = 0.15, probe1 = 0.255, probe2 = 0.355;
-  Scene scene = parse_scene(
-      test_scenes::pmb_box(0.5, 0.4, 0.4, dx, 3.015, 1, "{type: none}", ", safety_factor: 0.5"),
-      "wave");
+  const double dx = 0.02, width = 5 * dx, x0 = 15 * dx, probe1 = 25.5 * dx, probe2 = 35.5 * dx;
+  const double side = 40 * dx;
+  Scene scene = parse_scene(test_scenes::pmb_box(50 * dx, side, side, dx, 3.015, 1, "{type: none}",
+                                                 ", safety_factor: 0.5"),
+                            "wave");
   Solver solver(MPI_COMM_SELF, scene);
   Domain& d = solver.domain();
   double* v = const_cast<double*>(solver.velocity());
@@ -126,7 +129,8 @@ TEST(PmbWave, PlaneWaveTravelsAtPWaveSpeed) {
   for (long i = 0; i < d.n_owned; ++i) {
     const double* x = &d.x[3 * i];
     v[3 * i] = 0.01 * std::exp(-std::pow((x[0] - x0) / width, 2));
-    const bool centre = std::abs(x[1] - 0.2) < 0.6 * dx && std::abs(x[2] - 0.2) < 0.6 * dx;
+    const bool centre =
+        std::abs(x[1] - side / 2) < 0.6 * dx && std::abs(x[2] - side / 2) < 0.6 * dx;
     if (centre && std::abs(x[0] - probe1) < 0.25 * dx) p1.points.push_back(i);
     if (centre && std::abs(x[0] - probe2) < 0.25 * dx) p2.points.push_back(i);
   }
@@ -149,5 +153,5 @@ TEST(PmbWave, PlaneWaveTravelsAtPWaveSpeed) {
   const double speed = (probe2 - probe1) / (peak_time(p2) - peak_time(p1));
   std::printf("P-wave speed: measured %.2f m/s, analytic %.2f m/s (%.2f %%)\n", speed, c_expected,
               100.0 * (speed / c_expected - 1.0));
-  EXPECT_NEAR(speed / c_expected, 1.0, 0.06);
+  EXPECT_NEAR(speed / c_expected, 1.0, 0.03);
 }
