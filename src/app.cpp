@@ -135,10 +135,8 @@ int main_entry(int argc, char** argv) {
                       describe_stop(r.stop_signal).c_str(), r.steps, r.time, r.checkpoint.c_str(),
                       continue_command(argc, argv, opt.output_dir).c_str());
         std::fflush(stdout);
-        PetscFinalize();
-        return kExitCheckpointed;
-      }
-      if (rank == 0)
+        status = kExitCheckpointed;
+      } else if (rank == 0)
         std::printf("icepd: done: %ld steps, t = %.6g s, wall %.3f s, %.3g bond updates/s; "
                     "outputs in %s\n",
                     r.steps, r.time, r.wall_time_s, r.bond_updates_per_s, opt.output_dir.c_str());

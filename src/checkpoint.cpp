@@ -747,8 +747,8 @@ CheckpointInfo load_checkpoint(Solver& solver, const std::string& path) {
   return info;
 }
 
-CheckpointInfo restart_run(Solver& solver, const std::string& path, HistoryWriter& history) {
-  CheckpointInfo info = load_checkpoint(solver, path);
+void restart_history(Solver& solver, const CheckpointInfo& info, HistoryWriter& history) {
+  const std::string& path = info.path;
   const MPI_Comm comm = CheckpointAccess::comm(solver);
   // Rows sampled at or after the checkpoint step are dropped: the restarted run samples them
   // again (the checkpoint is taken before the step's sample).
@@ -764,7 +764,11 @@ CheckpointInfo restart_run(Solver& solver, const std::string& path, HistoryWrite
     error = e.what();
   }
   throw_if_any(comm, error, true);
-  return info;
+  if (CheckpointAccess::rank(solver) == 0) {
+    std::printf("icepd: restarting from %s (step %ld, t = %.6g s)\n", path.c_str(), info.step,
+                info.time);
+    std::fflush(stdout);
+  }
 }
 
 // =============================================================================================
@@ -829,7 +833,9 @@ void CheckpointSchedule::after_step(long step, double /*time*/) {
       std::fprintf(stderr, "icepd-test: stalled at step %ld\n", step);
       std::fflush(stderr);
     }
-    std::this_thread::sleep_for(std::chrono::seconds(600));
+    // Until killed, or until a stop signal arrives (then carry on as a signalled run would).
+    for (int k = 0; k < 60000 && SignalFlag::pending() == 0; ++k)
+      std::this_thread::sleep_for(std::chrono::milliseconds(10));
   }
   const CheckpointSettings& cs = solver_.scene().checkpoint;
   const MPI_Comm comm = CheckpointAccess::comm(solver_);

@@ -597,6 +597,9 @@ RunResult Solver::run(const RunOptions& options) {
   const std::string& dir = options.output_dir;
   const char* outputs[] = {"history.h5", "fields.h5", "fields.xdmf", "run.json"};
   if (!dir.empty()) {
+    // A checkpoint is checked against this scene (and loaded) before anything in dir changes.
+    const CheckpointInfo restart_info =
+        options.restart.empty() ? CheckpointInfo{} : load_checkpoint(*this, options.restart);
     int problem = 0;
     std::string message;
     if (rank_ == 0) {
@@ -659,7 +662,7 @@ RunResult Solver::run(const RunOptions& options) {
         domain_->n_global, nf, nr, cloud_.position.data() + 3 * nf, cloud_.body.data() + nf,
         body_names, options.restart.empty() ? "create" : "append");
     if (!options.restart.empty()) {
-      restart_run(*this, options.restart, *mon.history);
+      restart_history(*this, restart_info, *mon.history);
       std::error_code ec;
       if (rank_ == 0) fs::remove(fs::path(dir) / "run.json", ec); // running again: not complete
     }

@@ -56,9 +56,9 @@ std::string write_checkpoint(Solver& solver, const std::string& dir, long histor
 // that it belongs to this scene; calls every term's on_restart. Throws InputError on mismatch.
 CheckpointInfo load_checkpoint(Solver& solver, const std::string& path);
 
-// Collective: load_checkpoint, then drop the history rows sampled at or after the checkpoint
+// Collective, after load_checkpoint: drop the history rows sampled at or after the checkpoint
 // step (the restarted run samples them again) and check the rows left match the checkpoint.
-CheckpointInfo restart_run(Solver& solver, const std::string& path, HistoryWriter& history);
+void restart_history(Solver& solver, const CheckpointInfo& info, HistoryWriter& history);
 
 // "SIGTERM", "SIGUSR1", ...
 std::string describe_stop(int signal_number);

@@ -1,0 +1,187 @@
+"""Checkpoint/restart: an interrupted and restarted run ends with the same fields and history as
+an uninterrupted one, on the same or a different rank count; a kill while a checkpoint is being
+written leaves the previous one usable; SIGTERM/SIGUSR1 checkpoint and stop cleanly."""
+import os
+import shlex
+import shutil
+import signal
+import tempfile
+import unittest
+
+import h5py
+import numpy as np
+
+import relib
+
+SCENE = os.path.join(relib.SCENES, "pmb-pull.yaml")  # 300 steps, checkpoint every 50, keep 2
+EXIT_CHECKPOINTED = 75
+
+
+# History columns integrated over time by the energy ledger and the material terms: they carry
+# state beyond u, v and bond_intact, which their owners still have to hand to the checkpoint
+# (ForceTerm::checkpoint_state / restore_checkpoint_state, EnergyLedger::state / restore).
+# test_energy_ledger_columns_survive_restart checks them and is an expected failure until then.
+LEDGER_COLUMNS = {"external_work", "dissipated_energy", "energy_balance_error"}
+
+
+def history(path):
+    with h5py.File(path, "r") as f:
+        out = {}
+        f.visititems(lambda name, obj: out.__setitem__(name, obj[()])
+                     if isinstance(obj, h5py.Dataset) else None)
+        return out
+
+
+def fields(path):
+    """{(group, dataset): array} of every snapshot."""
+    out = {}
+    with h5py.File(path, "r") as f:
+        for g in f:
+            if g.startswith("step_"):
+                for d in f[g]:
+                    out[(g, d)] = f[g][d][()]
+                out[(g, "@time")] = f[g].attrs["time"]
+    return out
+
+
+class RestartTest(unittest.TestCase):
+    @classmethod
+    def setUpClass(cls):
+        cls.tmp = tempfile.mkdtemp(prefix="icepd-restart-")
+        cls.ref = os.path.join(cls.tmp, "reference")
+        r = relib.run(["run", SCENE, "-o", cls.ref, "--quiet"], ranks=2)
+        if r.returncode != 0:
+            raise RuntimeError("reference run failed:\n" + r.stdout + r.stderr)
+        cls.ref_history = history(os.path.join(cls.ref, "history.h5"))
+        cls.ref_fields = fields(os.path.join(cls.ref, "fields.h5"))
+
+    @classmethod
+    def tearDownClass(cls):
+        shutil.rmtree(cls.tmp, ignore_errors=True)
+
+    def assert_same_as_reference(self, out, bitwise_history, columns=None):
+        got_fields = fields(os.path.join(out, "fields.h5"))
+        self.assertEqual(sorted(got_fields), sorted(self.ref_fields))
+        for key, ref in self.ref_fields.items():
+            # Fields are partition independent: bitwise on any rank count.
+            self.assertTrue(np.array_equal(got_fields[key], ref), f"field {key} differs")
+        got = history(os.path.join(out, "history.h5"))
+        self.assertEqual(sorted(got), sorted(self.ref_history))
+        # Every step sampled exactly once across the seam.
+        np.testing.assert_array_equal(got["step"], np.arange(301))
+        for name, ref in self.ref_history.items():
+            if (name in LEDGER_COLUMNS) != (columns == "ledger"):
+                continue
+            self.assertEqual(got[name].shape, ref.shape, name)
+            if bitwise_history:
+                self.assertTrue(np.array_equal(got[name], ref), f"history {name} differs")
+            else:  # reductions over a different rank count differ in the last bits
+                np.testing.assert_allclose(got[name], ref, rtol=1e-12, atol=0, err_msg=name)
+        self.assertTrue(os.path.exists(os.path.join(out, "run.json")))
+
+    def interrupted_run(self, name, env, marker):
+        """Start a 2-rank run, wait for the test hook's marker, SIGKILL the whole job."""
+        out = os.path.join(self.tmp, name)
+        job = relib.Background(["run", SCENE, "-o", out, "--quiet"], ranks=2, env=env)
+        found = job.wait_for(marker)
+        job.kill_group()
+        self.assertTrue(found, "marker not seen:\n" + job.text())
+        self.assertFalse(os.path.exists(os.path.join(out, "run.json")))
+        return out
+
+    def test_sigkill_then_restart_on_2_1_and_3_ranks(self):
+        out = self.interrupted_run("killed", {"ICEPD_TEST_STALL_AT_STEP": "180"},
+                                   "stalled at step 180")
+        names = sorted(os.listdir(out))
+        self.assertIn("checkpoint-00000150.h5", names)  # keep 2: 100 and 150
+        self.assertIn("checkpoint-00000100.h5", names)
+        self.assertNotIn("checkpoint-00000050.h5", names)
+        # The killed run had sampled past the checkpoint: the restart must drop those rows.
+        with h5py.File(os.path.join(out, "history.h5"), "r") as f:
+            self.assertGreater(f["step"][-1], 150)
+        for ranks in (2, 1, 3):
+            with self.subTest(ranks=ranks):
+                copy = out + f"-np{ranks}"
+                shutil.copytree(out, copy)
+                r = relib.run(["run", SCENE, "-o", copy, "--quiet", "--restart", "latest"], ranks=ranks)
+                self.assertEqual(r.returncode, 0, r.stdout + r.stderr)
+                self.assert_same_as_reference(copy, bitwise_history=(ranks == 2))
+
+    @unittest.expectedFailure
+    def test_energy_ledger_columns_survive_restart(self):
+        out = self.interrupted_run("killed-ledger", {"ICEPD_TEST_STALL_AT_STEP": "180"},
+                                   "stalled at step 180")
+        r = relib.run(["run", SCENE, "-o", out, "--quiet", "--restart", "latest"], ranks=2)
+        self.assertEqual(r.returncode, 0, r.stdout + r.stderr)
+        self.assert_same_as_reference(out, bitwise_history=True, columns="ledger")
+
+    def test_kill_while_writing_checkpoint_keeps_previous(self):
+        out = self.interrupted_run("killed-writing", {"ICEPD_TEST_CHECKPOINT_STALL_AT": "150"},
+                                   "checkpoint stalled before rename at step 150")
+        names = sorted(os.listdir(out))
+        self.assertIn("checkpoint-00000150.h5.tmp", names)  # finished but never renamed
+        self.assertNotIn("checkpoint-00000150.h5", names)
+        self.assertIn("checkpoint-00000100.h5", names)
+        r = relib.run(["run", SCENE, "-o", out, "--restart", "latest"], ranks=2)
+        self.assertEqual(r.returncode, 0, r.stdout + r.stderr)
+        self.assertIn("restarting from " + os.path.join(out, "checkpoint-00000100.h5"),
+                      r.stdout)
+        self.assertNotIn("checkpoint-00000150.h5.tmp", os.listdir(out))
+        self.assert_same_as_reference(out, bitwise_history=True)
+
+    def check_signal_stop(self, ranks, sig, name):
+        out = os.path.join(self.tmp, name)
+        job = relib.Background(["run", SCENE, "-o", out, "--quiet"], ranks=ranks,
+                               env={"ICEPD_TEST_STALL_AT_STEP": "120"})
+        self.assertTrue(job.wait_for("stalled at step 120"), job.text())
+        job.signal(sig)
+        rc = job.wait()
+        text = job.text()
+        self.assertEqual(rc, EXIT_CHECKPOINTED, text)
+        self.assertIn(f"stopped by {signal.Signals(sig).name} at step 120", text)
+        self.assertTrue(os.path.exists(os.path.join(out, "checkpoint-00000120.h5")))
+        self.assertFalse(os.path.exists(os.path.join(out, "run.json")))
+        lines = [l for l in text.splitlines() if "continue with" in l]
+        self.assertEqual(len(lines), 1, text)
+        argv = shlex.split(lines[0].split(": ", 2)[2])
+        self.assertEqual(argv[0], relib.BIN)
+        self.assertEqual(argv[-2:], ["--restart", "latest"])
+        # Continue exactly as told (here on 2 ranks).
+        r = relib.run(argv[1:], ranks=2)
+        self.assertEqual(r.returncode, 0, r.stdout + r.stderr)
+        self.assert_same_as_reference(out, bitwise_history=(ranks == 2))
+
+    def test_sigterm_checkpoints_and_exits_with_continue_message(self):
+        self.check_signal_stop(None, signal.SIGTERM, "sigterm")
+
+    def test_sigusr1_to_mpirun_stops_every_rank(self):
+        self.check_signal_stop(2, signal.SIGUSR1, "sigusr1")
+
+    def test_restart_refuses_another_scene_and_allows_longer_end(self):
+        src = os.path.join(self.tmp, "for-refusal")
+        shutil.copytree(self.ref, src)
+        before = relib.tree_hashes(src)
+        r = relib.run(["run", SCENE, "-o", src, "--restart", "latest",
+                       "--set", "materials.ice.density=910"])
+        self.assertEqual(r.returncode, 2, r.stdout + r.stderr)
+        err = [l for l in r.stderr.splitlines() if l.strip()]
+        self.assertEqual(len(err), 1, r.stderr)
+        self.assertIn("different scene", err[0])
+        self.assertIn("materials.ice.density", err[0])
+        self.assertEqual(relib.tree_hashes(src), before, "a refused restart touched the outputs")
+        r = relib.run(["run", SCENE, "-o", src, "--restart", "latest", "--overwrite"])
+        self.assertNotEqual(r.returncode, 0)
+        self.assertEqual(relib.tree_hashes(src), before)
+        # Extending the run is allowed: continue from step 300 to 350.
+        r = relib.run(["run", SCENE, "-o", src, "--quiet", "--restart", "latest",
+                       "--set", "time.steps=350"], ranks=2)
+        self.assertEqual(r.returncode, 0, r.stdout + r.stderr)
+        got = history(os.path.join(src, "history.h5"))
+        np.testing.assert_array_equal(got["step"], np.arange(351))
+        for name, ref in self.ref_history.items():
+            if name not in LEDGER_COLUMNS:
+                self.assertTrue(np.array_equal(got[name][:301], ref), name)
+
+
+if __name__ == "__main__":
+    unittest.main()
