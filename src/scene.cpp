@@ -70,8 +70,8 @@ InputError::InputError(const std::string& file, int line, const std::string& key
 
 namespace {
 
-constexpr int kMaxDepth = 32;             // real scenes nest ~6 levels; deeper = recursive alias
-constexpr std::size_t kMaxNodes = 200000; // alias expansion bombs
+constexpr int kMaxDepth = 32;            // real scenes nest ~6 levels; deeper = recursive alias
+constexpr std::size_t kMaxNodes = 50000; // alias expansion bombs
 
 std::string join(const std::string& path, const std::string& key) {
   return path.empty() ? key : path + "." + key;
