@@ -1,0 +1,27 @@
+# Correspondence block clamped at x = 0 and thrown at ~6 m/s: the strain near the clamp passes
+# the critical equivalent strain (paper Eq. 9) within the first steps, so the partition-
+# invariance check covers bond breaking, the E and A ghost exchanges, the K^-1 refresh of
+# points that lost bonds and the Silling (2017) stabilisation data of the neighbours.
+name: correspondence-break
+lattice: {spacing: 0.01, horizon_factor: 3.015}
+materials:
+  ice:
+    model: correspondence
+    density: 900
+    youngs_modulus: 1.2e8
+    poisson_ratio: 0.3
+    stress: paper
+    failure: {type: equivalent_strain, critical_equivalent_strain: 0.01}
+    stabilization: {type: silling2017, coefficient: 0.1}
+bodies:
+  - name: block
+    material: ice
+    shape: {type: box, min: [0, 0, 0], max: [0.12, 0.08, 0.06]}
+    initial_velocity: [6.0, 1.5, -2.0]
+boundaries:
+  - name: clamp
+    body: block
+    type: fixed
+    region: {type: edges, sides: [xmin], layers: 2}
+time: {steps: 300}
+output: {fields: [displacement, velocity, damage, von_mises_stress]}
