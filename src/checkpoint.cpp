@@ -614,7 +614,7 @@ CheckpointInfo load_checkpoint(Solver& solver, const std::string& path) {
   CheckpointInfo info;
   info.path = path;
   std::string error;
-  bool input_problem = false;
+  bool input_problem = true; // a missing, damaged or foreign checkpoint is bad input
   std::vector<double> u, v, packed_nat;
   std::vector<std::vector<double>> term_state; // per term, in Solver::terms() order
   const long fam_max = max_family(d);
@@ -629,7 +629,6 @@ CheckpointInfo load_checkpoint(Solver& solver, const std::string& path) {
                      "open the file (not an HDF5 file, or damaged)"),
                 H5Fclose);
     f.make_dxpl();
-    input_problem = true;
     if (f.read_attr_string("format") != kFormat)
       throw std::runtime_error("icepd: '" + path + "' is not an icepd checkpoint");
     const auto version = f.read_attr<std::int64_t>("format_version", H5T_NATIVE_INT64);
@@ -666,7 +665,6 @@ CheckpointInfo load_checkpoint(Solver& solver, const std::string& path) {
                     info.dt, CheckpointAccess::dt(solver));
       throw std::runtime_error("icepd: checkpoint '" + path + msg + " (was -ts_dt given?)");
     }
-    input_problem = false;
     for (const auto& term : CheckpointAccess::terms(solver))
       term_state.push_back(f.read_attr_doubles(("term:" + term->name()).c_str()));
     u.resize(static_cast<std::size_t>(3 * d.natural_rows));

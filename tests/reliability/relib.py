@@ -32,10 +32,11 @@ def run(args, ranks=None, env=None, timeout=TIMEOUT):
 class Background:
     """A run in its own session; stderr/stdout collected by threads so markers can be awaited."""
 
-    def __init__(self, args, ranks=None, env=None):
+    def __init__(self, args, ranks=None, env=None, argv=None):
+        """argv, if given, is run as is (e.g. a job script) instead of icepd ARGS."""
         full_env = dict(os.environ)
         full_env.update(env or {})
-        self.proc = subprocess.Popen(command(args, ranks), stdout=subprocess.PIPE,
+        self.proc = subprocess.Popen(argv or command(args, ranks), stdout=subprocess.PIPE,
                                      stderr=subprocess.PIPE, text=True, env=full_env,
                                      start_new_session=True)
         self.out, self.err = [], []

@@ -1,0 +1,21 @@
+// libFuzzer target: any byte string given to the scene parser either parses or throws
+// InputError with a one-line message; no crash, hang, leak or undefined behaviour.
+#include "icepd/scene.hpp"
+
+#include <cstddef>
+#include <cstdint>
+#include <cstdlib>
+#include <string>
+
+extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size) {
+  const std::string text(reinterpret_cast<const char*>(data), size);
+  try {
+    const icepd::Scene scene = icepd::parse_scene(text, "fuzz.yaml");
+    // A parsed scene must be re-parseable from its own effective text (stored with outputs).
+    (void)icepd::parse_scene(scene.yaml_text, "fuzz-effective.yaml");
+  } catch (const icepd::InputError& e) {
+    const std::string message = e.what();
+    if (message.find('\n') != std::string::npos) std::abort(); // errors are one line
+  }
+  return 0;
+}
