@@ -8,7 +8,7 @@
 #
 #   sbatch [--time=...] [--ntasks=...] jobs/slurm/chain.sbatch SCENE.yaml OUTPUT_DIR [icepd args]
 #
-# Environment: ICEPD (default: icepd on PATH), ICEPD_LAUNCH (default: srun --mpi=pmix; Debian's
+# Environment: ICEPD (default: icepd on PATH), ICEPD_LAUNCH (default: srun --mpi=pmix, empty = none; Debian's
 # Open MPI lacks Slurm's PMI, docs/sweeps.md), ICEPD_SBATCH (default: sbatch), ICEPD_CHAIN_MAX.
 #SBATCH --job-name=icepd-chain
 #SBATCH --signal=B:USR1@120
@@ -24,7 +24,7 @@ scene=$1
 out=$2
 shift 2
 icepd=${ICEPD:-icepd}
-read -r -a launch <<<"${ICEPD_LAUNCH:-srun --mpi=pmix}"
+read -r -a launch <<<"${ICEPD_LAUNCH-srun --mpi=pmix}" # empty: no launcher
 read -r -a submit <<<"${ICEPD_SBATCH:-sbatch}"
 count=${ICEPD_CHAIN_COUNT:-1}
 max=${ICEPD_CHAIN_MAX:-20}
