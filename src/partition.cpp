@@ -112,6 +112,24 @@ std::vector<int> partition_cell_graph(const Scene& scene, const PointCloud& clou
 
 } // namespace
 
+std::vector<int> partition_for_parts(const Scene& scene, const PointCloud& cloud, int nparts,
+                                     PartitionStats* stats_out) {
+  PartitionStats stats;
+  const bool bond_graph =
+      scene.partition == PartitionMethod::Points ||
+      (scene.partition == PartitionMethod::Auto && cloud.size <= kBondGraphPartitionLimit);
+  stats.method = bond_graph ? PartitionMethod::Points : PartitionMethod::Cells;
+  std::vector<int> owner(static_cast<std::size_t>(cloud.size), 0);
+  if (nparts > 1)
+    owner = scene.partition == PartitionMethod::Points
+                ? partition_bond_graph(scene, cloud, nparts, stats)
+                : partition_cell_graph(scene, cloud, nparts, stats);
+  stats.points_per_rank.assign(static_cast<std::size_t>(nparts), 0);
+  for (int r : owner) ++stats.points_per_rank[r];
+  if (stats_out) *stats_out = stats;
+  return owner;
+}
+
 std::vector<int> partition_points(MPI_Comm comm, const Scene& scene, const PointCloud& cloud,
                                   PartitionStats* stats_out) {
   int rank = 0, nparts = 1;
@@ -122,18 +140,21 @@ std::vector<int> partition_points(MPI_Comm comm, const Scene& scene, const Point
                      " points, fewer than the " + std::to_string(nparts) +
                      " MPI ranks; run on fewer ranks or refine the lattice");
   PartitionStats stats;
+  const bool bond_graph =
+      scene.partition == PartitionMethod::Points ||
+      (scene.partition == PartitionMethod::Auto && cloud.size <= kBondGraphPartitionLimit);
+  stats.method = bond_graph ? PartitionMethod::Points : PartitionMethod::Cells;
   std::vector<int> owner(static_cast<std::size_t>(cloud.size), 0);
   if (nparts > 1) {
     if (rank == 0)
-      owner = scene.partition == PartitionMethod::Points
-                  ? partition_bond_graph(scene, cloud, nparts, stats)
-                  : partition_cell_graph(scene, cloud, nparts, stats);
+      owner = bond_graph ? partition_bond_graph(scene, cloud, nparts, stats)
+                         : partition_cell_graph(scene, cloud, nparts, stats);
     MPI_Bcast(owner.data(), static_cast<int>(cloud.size), MPI_INT, 0, comm);
     MPI_Bcast(&stats.edge_cut, 1, MPI_LONG, 0, comm);
   }
   stats.points_per_rank.assign(static_cast<std::size_t>(nparts), 0);
   for (int r : owner) ++stats.points_per_rank[r];
-  if (nparts > 1 && scene.partition == PartitionMethod::Cells) {
+  if (nparts > 1 && !bond_graph) {
     const long mx = *std::max_element(stats.points_per_rank.begin(), stats.points_per_rank.end());
     stats.imbalance = static_cast<double>(mx) * nparts / static_cast<double>(cloud.size);
   }

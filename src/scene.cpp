@@ -574,7 +574,8 @@ const Choices<RegionKind> kRegions{
     {"all", RegionKind::All}, {"box", RegionKind::Box}, {"edges", RegionKind::Edges}};
 const Choices<int> kSides{{"xmin", XMin}, {"xmax", XMax}, {"ymin", YMin},
                           {"ymax", YMax}, {"zmin", ZMin}, {"zmax", ZMax}};
-const Choices<PartitionMethod> kPartition{{"points", PartitionMethod::Points},
+const Choices<PartitionMethod> kPartition{{"auto", PartitionMethod::Auto},
+                                          {"points", PartitionMethod::Points},
                                           {"cells", PartitionMethod::Cells}};
 const Choices<RigidRepresentation> kRepresentation{{"points", RigidRepresentation::Points},
                                                    {"analytic", RigidRepresentation::Analytic}};
@@ -813,7 +814,7 @@ void validate(const Ctx& ctx, const YAML::Node& root, Scene& sc) {
         {"a number >= 1 (the horizon, horizon_factor * spacing, must be at least one spacing)",
          [](double v) { return v >= 1; }});
   }
-  sc.partition = top.choice_or("partition", PartitionMethod::Points, kPartition);
+  sc.partition = top.choice_or("partition", PartitionMethod::Auto, kPartition);
 
   if (top.has("materials")) {
     MapView mats = top.map("materials", "a map from material name to material");

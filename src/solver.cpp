@@ -1,7 +1,9 @@
 #include "icepd/solver.hpp"
 
 #include "icepd/checkpoint.hpp"
+#include "icepd/contact.hpp"
 #include "icepd/io.hpp"
+#include "icepd/stability.hpp"
 #include "icepd/version.hpp"
 
 #include <algorithm>
@@ -90,13 +92,22 @@ std::string seconds(double s) {
 Solver::Solver(MPI_Comm comm, const Scene& scene) : comm_(comm), scene_(scene) {
   MPI_Comm_rank(comm_, &rank_);
   MPI_Comm_size(comm_, &ranks_);
+  double mark = MPI_Wtime();
+  const auto lap = [&](const char* phase) {
+    const double now = MPI_Wtime();
+    setup_seconds_.emplace_back(phase, now - mark);
+    mark = now;
+  };
   cloud_ = discretize(scene_);
+  lap("discretize");
   const std::vector<int> owner = partition_points(comm_, scene_, cloud_, &partition_stats_);
+  lap("partition");
   std::vector<long> extra;
   if (scene_.contact.enabled)
     for (long p = 0; p < cloud_.size; ++p)
       if (scene_.bodies[cloud_.body[p]].rigid) extra.push_back(p);
   domain_ = std::make_unique<Domain>(comm_, scene_, cloud_, owner, extra);
+  lap("families and ghosts");
 
   // Prescribed velocities: rigid bodies, then boundary regions in scene order (later wins).
   const long n = domain_->n_owned;
@@ -161,9 +172,11 @@ Solver::Solver(MPI_Comm comm, const Scene& scene) : comm_(comm), scene_(scene) {
   }
   force_.assign(static_cast<std::size_t>(3 * n), 0.0);
   build_terms();
+  ledger_ = std::make_unique<EnergyLedger>(scene_, *domain_, prescribed_of_, density_);
   choose_dt();
   setup_ts();
   set_initial_state();
+  lap("terms and time stepper");
 }
 
 Solver::~Solver() {
@@ -181,6 +194,11 @@ void Solver::build_terms() {
     for (const Body& b : scene_.bodies)
       used = used || (!b.rigid && b.material == scene_.materials[m].name);
     if (used) terms_.push_back(make_material_term(scene_, *domain_, m));
+  }
+  if (scene_.contact.enabled) {
+    terms_.push_back(std::make_unique<ContactTerm>(scene_, *domain_));
+    for (std::size_t b = 0; b < scene_.bodies.size(); ++b)
+      if (scene_.bodies[b].rigid) terms_.push_back(std::make_unique<RigidMotionLimit>(scene_, b));
   }
 }
 
@@ -287,6 +305,7 @@ void Solver::setup_ts() {
   check(TSSetUp(ts_), "TSSetUp");
   PetscReal dt_opt = dt_;
   check(TSGetTimeStep(ts_, &dt_opt), "TSGetTimeStep");
+  if (dt_opt != dt_) enforce_dt_limit(scene_, dt_opt, dt_limits_, "-ts_dt", rank_);
   dt_ = dt_opt; // -ts_dt may have changed it
   PetscInt max_steps = 0;
   check(TSGetMaxSteps(ts_, &max_steps), "TSGetMaxSteps");
@@ -328,6 +347,7 @@ void Solver::compute_acceleration(double time, Vec q, Vec accel, bool want_energ
   in.force = force_.data();
   in.want_energy = want_energy;
   for (auto& t : terms_) t->add_forces(in);
+  ledger_->on_force_evaluation(u, force_.data(), terms_);
   check(VecRestoreArrayRead(local, &u), "VecRestoreArrayRead");
   check(VecGhostRestoreLocalForm(u_ghost_, &local), "VecGhostRestoreLocalForm");
   ++force_evaluations;
@@ -481,7 +501,9 @@ struct RunMonitor {
   std::unique_ptr<FieldWriter> fields;
   std::unique_ptr<CheckpointSchedule> checkpoints; // after history: holds a pointer to it
   std::vector<long> rigid_bodies;
-  std::vector<double> rigid_centroid; // 3 per rigid body, reference
+  std::vector<double> rigid_centroid;    // 3 per rigid body, reference
+  const ContactTerm* contact = nullptr;  // adds history columns contact_energy, rigid_body_work
+  std::unique_ptr<StabilityGuard> guard; // src/stability.cpp: NaN, step length, runaway energy
   double start_wall = 0.0, last_progress = 0.0;
   long first_step = 0;
   bool quiet = false;
@@ -496,11 +518,17 @@ namespace {
 PetscErrorCode monitor_cb(TS, PetscInt step, PetscReal time, Vec, void* ctx) {
   auto* m = static_cast<RunMonitor*>(ctx);
   try {
+    if (m->guard) m->guard->check(step, time);
     const OutputSettings& o = m->s->scene().output;
     if (m->history && step % o.history_every == 0) m->sample(step, time);
     if (m->fields && o.fields_every > 0 && step % o.fields_every == 0 && step > 0)
       m->snapshot(step, time);
     m->progress(step, time, false);
+  } catch (const StabilityError&) {
+    // The guard keeps the message; run() writes diagnostics and reports it. No PETSc error
+    // trace on the way out of TSSolve (popped in run()).
+    PetscPushErrorHandler(PetscReturnErrorHandler, nullptr);
+    return PETSC_ERR_USER;
   } catch (const std::exception& e) {
     PetscPrintf(PETSC_COMM_SELF, "icepd: monitor failed: %s\n", e.what());
     return PETSC_ERR_LIB;
@@ -523,6 +551,16 @@ void RunMonitor::sample(long step, double time) {
   MPI_Allreduce(&broken_local, &broken, 1, MPI_LONG, MPI_SUM, d.comm);
   const long bonds = d.global_bonds();
   scalars.push_back(bonds > 0 ? static_cast<double>(broken) / static_cast<double>(bonds) : 0.0);
+  if (contact) { // after strain_energy(): its evaluation is the contact energy of this state
+    scalars.push_back(contact->contact_energy());
+    scalars.push_back(contact->external_work());
+  }
+  { // Energy balance (src/stability.cpp), after strain_energy(): contact energy is current.
+    const EnergyLedger::Balance b = s->ledger_->balance(s->velocity(), scalars[2], scalars[3],
+                                                        contact ? scalars[5] : 0.0, s->terms_);
+    s->restore_state();
+    scalars.insert(scalars.end(), {b.external_work, b.dissipated, b.error});
+  }
   std::vector<double> vectors;
   const std::vector<double> force = s->body_forces();
   // Rigid body displacement: all its points move together; average the owners' values.
@@ -645,6 +683,12 @@ RunResult Solver::run(const RunOptions& options) {
       }
     HistoryWriter::Columns cols;
     cols.scalars = {"time", "step", "kinetic_energy", "strain_energy", "damaged_fraction"};
+    for (const auto& t : terms_)
+      if (const auto* c = dynamic_cast<const ContactTerm*>(t.get())) mon.contact = c;
+    if (mon.contact) cols.scalars.insert(cols.scalars.end(), {"contact_energy", "rigid_body_work"});
+    // external_work: all prescribed motions (rigid bodies and velocity BCs), docs/stability.md.
+    cols.scalars.insert(cols.scalars.end(),
+                        {"external_work", "dissipated_energy", "energy_balance_error"});
     for (long b : mon.rigid_bodies) cols.vectors.push_back("force/" + scene_.bodies[b].name);
     for (long b : mon.rigid_bodies)
       cols.vectors.push_back("pile_position/" + scene_.bodies[b].name);
@@ -670,6 +714,7 @@ RunResult Solver::run(const RunOptions& options) {
         std::make_unique<CheckpointSchedule>(*this, dir, mon.history.get(), options.quiet);
   }
 
+  mon.guard = std::make_unique<StabilityGuard>(*this, GuardSettings::from_options());
   check(TSMonitorSet(ts_, monitor_cb, &mon, nullptr), "TSMonitorSet");
   PetscInt step0 = 0;
   check(TSGetStepNumber(ts_, &step0), "TSGetStepNumber");
@@ -700,6 +745,22 @@ RunResult Solver::run(const RunOptions& options) {
                             static_cast<double>(force_evaluations - evals0);
   result.bond_updates_per_s = wall > 0 ? bond_evals / wall : 0.0;
   const bool interrupted = mon.checkpoints && mon.checkpoints->stopped();
+  if (failure && mon.guard && mon.guard->tripped()) { // keep the evidence, then report
+    PetscPopErrorHandler();
+    failure = std::make_exception_ptr(StabilityError(mon.guard->message()));
+    std::vector<long> diagnostic;
+    if (mon.fields) {
+      mon.snapshot(steps, time);
+      diagnostic.push_back(steps);
+      if (mon.guard->has_last_good() && mon.guard->last_good_step() != steps) {
+        mon.guard->restore_last_good();
+        mon.snapshot(mon.guard->last_good_step(), mon.guard->last_good_time());
+        diagnostic.push_back(mon.guard->last_good_step());
+      }
+      mon.fields.reset(); // closes fields.h5 so the snapshots can be marked
+    }
+    mon.guard->write_report(dir, diagnostic);
+  }
   if (mon.fields && !failure && !interrupted) mon.snapshot(steps, time);
   if (mon.history) mon.history->flush();
   mon.progress(steps, time, true);
@@ -725,6 +786,7 @@ RunResult Solver::run(const RunOptions& options) {
         {"dt", dt_},
         {"dt_limits", limits},
         {"dt_governing_term", dt_governing_},
+        {"energy_balance_error", ledger_->max_balance_error},
         {"integrator", scene_.time.integrator == Integrator::SymplecticEuler ? "symplectic_euler"
                                                                              : "velocity_verlet"},
         {"points", domain_->n_global},
@@ -734,10 +796,17 @@ RunResult Solver::run(const RunOptions& options) {
         {"bond_updates_per_s", result.bond_updates_per_s},
         {"partition_imbalance", partition_stats_.imbalance},
         {"partition_edge_cut", partition_stats_.edge_cut},
+        {"setup_s", setup_json()},
     };
     write_text_file_atomic((fs::path(dir) / "run.json").string(), to_json(JsonValue(run)));
   }
   return result;
+}
+
+JsonObject Solver::setup_json() const {
+  JsonObject phases;
+  for (const auto& [phase, sec] : setup_seconds_) phases.emplace_back(phase, sec);
+  return phases;
 }
 
 void Solver::report(std::ostream& out) const {
@@ -769,8 +838,8 @@ void Solver::report(std::ostream& out) const {
       << ", max " << fam_max << ")\n";
   out << "horizon      " << scene_.horizon() << " m (" << scene_.horizon_factor << " dx)\n";
   out << "ranks        " << ranks_ << ", partition "
-      << (scene_.partition == PartitionMethod::Points ? "METIS on the bond graph"
-                                                      : "METIS on the cell graph")
+      << (partition_stats_.method == PartitionMethod::Points ? "METIS on the bond graph"
+                                                             : "METIS on the cell graph")
       << ", imbalance " << partition_stats_.imbalance << ", cut " << partition_stats_.edge_cut
       << ", ghosts " << ghosts << " (max " << ghost_max << " per rank)\n";
   out << "plan         (terms evaluated every step)\n";
@@ -803,6 +872,9 @@ void Solver::report(std::ostream& out) const {
   for (const auto& t : terms_) term_mem += t->memory_bytes();
   const double mem = per_point * static_cast<double>(cloud_.size) +
                      per_bond * static_cast<double>(bonds) + term_mem;
+  out << "set-up      ";
+  for (const auto& [phase, sec] : setup_seconds_) out << " " << phase << " " << sec << " s;";
+  out << "\n";
   out << "memory       ~" << std::setprecision(3) << mem / 1048576.0 << " MiB for the state ("
       << per_point << " B/point, " << per_bond << " B/bond) + replicated point cloud "
       << 8.0 * 5 * static_cast<double>(cloud_.size) / 1048576.0 << " MiB per rank\n";

@@ -31,7 +31,10 @@ enum class Integrator { SymplecticEuler, VelocityVerlet };
 enum class ShapeKind { Box, Cylinder };
 enum class BoundaryKind { Fixed, Velocity };
 enum class RegionKind { Box, Edges, All };
-enum class PartitionMethod { Points, Cells };
+// Auto: the bond graph up to kBondGraphPartitionLimit points, the cell graph above
+// (docs/architecture.md, "Partitioning": where the crossover lies).
+enum class PartitionMethod { Auto, Points, Cells };
+inline constexpr long kBondGraphPartitionLimit = 200000;
 enum class RigidRepresentation { Points, Analytic };
 
 struct Failure {
@@ -62,9 +65,9 @@ struct Material {
 
 struct Shape {
   ShapeKind kind = ShapeKind::Box;
-  Vec3 min{}, max{}; // box corners (m)
-  Vec3 base{};       // cylinder: centre of its bottom disc (m)
-  int axis = 2;      // cylinder axis: 0 = x, 1 = y, 2 = z
+  Vec3 min{}, max{};                 // box corners (m)
+  Vec3 base{};                       // cylinder: centre of its bottom disc (m)
+  int axis = 2;                      // cylinder axis: 0 = x, 1 = y, 2 = z
   double radius = 0.0, length = 0.0; // cylinder (m)
 };
 
@@ -89,9 +92,9 @@ enum Side { XMin = 0, XMax = 1, YMin = 2, YMax = 3, ZMin = 4, ZMax = 5 };
 
 struct Region {
   RegionKind kind = RegionKind::All;
-  Vec3 min{}, max{};       // box region (m), inclusive
-  std::vector<int> sides;  // edge region: list of Side
-  int layers = 0;          // edge region: point layers counted from each side
+  Vec3 min{}, max{};      // box region (m), inclusive
+  std::vector<int> sides; // edge region: list of Side
+  int layers = 0;         // edge region: point layers counted from each side
 };
 
 struct Boundary {
@@ -103,24 +106,24 @@ struct Boundary {
 };
 
 struct ContactSettings {
-  bool enabled = false;         // true when the scene has a rigid body, unless switched off
-  double stiffness_factor = 5;  // c_sh = stiffness_factor * c (paper Eq. 18)
-  double radius_factor = 0.5;   // r_sh = radius_factor * dx (paper Eq. 20)
+  bool enabled = false;        // true when the scene has a rigid body, unless switched off
+  double stiffness_factor = 5; // c_sh = stiffness_factor * c (paper Eq. 18)
+  double radius_factor = 0.5;  // r_sh = radius_factor * dx (paper Eq. 20)
 };
 
 struct TimeSettings {
   bool dt_auto = true;
-  double dt = 0.0;              // s, when not auto
-  double safety_factor = 0.8;   // dt = safety_factor * governing limit when auto
-  double end_time = 0.0;        // s; 0 = use steps
-  long steps = 0;               // 0 = use end_time
+  double dt = 0.0;            // s, when not auto
+  double safety_factor = 0.8; // dt = safety_factor * governing limit when auto
+  double end_time = 0.0;      // s; 0 = use steps
+  long steps = 0;             // 0 = use end_time
   Integrator integrator = Integrator::SymplecticEuler;
   bool allow_unstable_dt = false; // expert opt-in: run a dt above the stable limit
 };
 
 struct OutputSettings {
-  long history_every = 1;   // steps between history samples
-  long fields_every = 0;    // steps between field snapshots (0 = only the final state)
+  long history_every = 1; // steps between history samples
+  long fields_every = 0;  // steps between field snapshots (0 = only the final state)
   std::vector<std::string> fields{"displacement", "velocity", "damage"};
   double progress_seconds = 5.0; // wall seconds between progress lines
 };
@@ -148,7 +151,7 @@ struct Scene {
   TimeSettings time;
   OutputSettings output;
   CheckpointSettings checkpoint;
-  PartitionMethod partition = PartitionMethod::Points;
+  PartitionMethod partition = PartitionMethod::Auto;
   std::string yaml_text; // the effective scene (after --set), stored in outputs
   // Line of each key path ("bodies.0.shape.min") in the source, for errors found after parsing.
   std::map<std::string, int> key_lines;

@@ -5,6 +5,7 @@
 #include "icepd/discretization.hpp"
 #include "icepd/domain.hpp"
 #include "icepd/forces.hpp"
+#include "icepd/io.hpp"
 #include "icepd/partition.hpp"
 #include "icepd/scene.hpp"
 
@@ -42,6 +43,9 @@ struct Prescribed {
   double ramp_time = 0.0;
 };
 
+class EnergyLedger;
+class StabilityGuard;
+
 class Solver {
 public:
   // Collective: discretize, partition, build families, ghosts, state and the Plan.
@@ -63,6 +67,9 @@ public:
   double dt() const { return dt_; }
   const std::map<std::string, double>& dt_limits() const { return dt_limits_; }
   const std::string& dt_governing_term() const { return dt_governing_; }
+  const std::vector<std::pair<std::string, double>>& setup_seconds() const {
+    return setup_seconds_;
+  }
   const std::vector<std::unique_ptr<ForceTerm>>& terms() const { return terms_; }
 
   // Owned-point state in PETSc (local) order: 3 values per owned point.
@@ -82,6 +89,8 @@ public:
   void compute_acceleration(double time, Vec q, Vec accel, bool want_energy);
   long force_evaluations = 0;
   double last_energy = 0.0;
+  // Energy bookkeeping of this run (src/stability.cpp), e.g. for checkpoints.
+  EnergyLedger& energy_ledger() { return *ledger_; }
 
 private:
   void build_terms();
@@ -89,12 +98,14 @@ private:
   void setup_ts();
   void set_initial_state();
   void local_field(const std::string& name, std::vector<double>& values) const;
+  JsonObject setup_json() const;
 
   MPI_Comm comm_;
   int rank_ = 0, ranks_ = 1;
   Scene scene_;
   PointCloud cloud_;
   PartitionStats partition_stats_;
+  std::vector<std::pair<std::string, double>> setup_seconds_; // rank 0's set-up phase timings
   std::unique_ptr<Domain> domain_;
   std::vector<std::unique_ptr<ForceTerm>> terms_;
   std::vector<int> prescribed_of_; // per owned point: index into prescribed_ or -1
@@ -114,7 +125,10 @@ private:
   mutable const double* u_array_ = nullptr;
   mutable const double* v_array_ = nullptr;
 
+  std::unique_ptr<EnergyLedger> ledger_; // work of prescribed motions, dissipation
+
   friend struct RunMonitor;
+  friend class StabilityGuard;    // src/stability.cpp: checks and diagnoses the state
   friend struct CheckpointAccess; // src/checkpoint.cpp: save and restore the state
 };
 

@@ -183,7 +183,7 @@ TEST(SceneParse, PmbBlockUsesDefaults) {
   EXPECT_FALSE(s.has_domain);
   EXPECT_DOUBLE_EQ(s.spacing, 0.01);
   EXPECT_DOUBLE_EQ(s.horizon_factor, 3.0);
-  EXPECT_EQ(s.partition, PartitionMethod::Points);
+  EXPECT_EQ(s.partition, PartitionMethod::Auto);
   ASSERT_EQ(s.materials.size(), 1u);
   const Material& m = s.materials[0];
   EXPECT_EQ(m.model, ModelKind::PMB);
@@ -409,7 +409,7 @@ TEST(SceneErrors, BadEnum) {
   expect_error(with("axis: z", "axis: w"),
                {"test.yaml:16: key 'bodies.1.shape.axis': expected one of x, y, z, found 'w'"});
   expect_error(kBase + "partition: graph\n",
-               {"test.yaml:19: key 'partition': expected one of points, cells, found 'graph'"});
+               {"test.yaml:19: key 'partition': expected one of auto, points, cells, found 'graph'"});
 }
 
 TEST(SceneErrors, NonFiniteNumbers) {

@@ -1,4 +1,4 @@
-# expect: :14: key 'partition': expected one of points, cells, found 'metis'
+# expect: :14: key 'partition': expected one of auto, points, cells, found 'metis'
 name: corpus
 lattice: {spacing: 0.01, horizon_factor: 3}
 materials:
