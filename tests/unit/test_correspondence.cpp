@@ -109,12 +109,22 @@ constexpr long kInteriorDepth = 7;
 
 // u = H x: the discrete K^-1 of each (possibly truncated) family makes F = I + H exact at
 // EVERY point; forces vanish where all neighbours' families are complete.
+// The stabilisations act on z = Y - F xi only, which vanishes for affine fields: they must
+// leave the patch test untouched.
 TEST(CorrespondencePatch, AffineExactEverywhereZeroInteriorForce) {
-  for (const char* influence : {"constant", "inverse", "gaussian"})
+  const std::pair<const char*, const char*> cases[] = {
+      {"constant", "{type: none}"},
+      {"inverse", "{type: none}"},
+      {"gaussian", "{type: none}"},
+      {"constant", "{type: littlewood, coefficient: 1}"},
+      {"inverse", "{type: silling2017, coefficient: 1}"},
+      {"gaussian", "{type: wan2019, coefficient: 1}"}};
+  for (const auto& [influence, stabilization] : cases)
     for (const char* stress : {"paper", "svk"}) {
       Options o;
       o.influence = influence;
       o.stress = stress;
+      o.stabilization = stabilization;
       Block blk(o);
       const double h[9] = {1e-3, 2e-4, -3e-4, -1e-4, -5e-4, 4e-4, 2e-4, 1e-4, 7e-4};
       const std::vector<double> f = blk.force(blk.affine(h));
@@ -132,7 +142,7 @@ TEST(CorrespondencePatch, AffineExactEverywhereZeroInteriorForce) {
         }
         if (blk.depth(i) == 0) surface = std::max(surface, mag);
       }
-      SCOPED_TRACE(std::string(influence) + "/" + stress);
+      SCOPED_TRACE(std::string(influence) + "/" + stress + "/" + stabilization);
       EXPECT_LT(worst_f, 1e-12);
       ASSERT_GT(interior, 0);
       ASSERT_GT(surface, 0.0); // the surface is loaded: the check below discriminates
@@ -286,9 +296,10 @@ namespace {
 
 // Step wave in a bar: the xmin end (3 layers) moves at v0 from t = 0. Returns the speed of
 // the half-amplitude point of the cross-section-averaged v_x between two times.
-double bar_wave_speed(double dx) {
+double bar_wave_speed(double dx, const std::string& stabilization = "{type: none}") {
   Options o;
   o.dx = dx;
+  o.stabilization = stabilization;
   o.lx = 0.8;
   o.ly = o.lz = 0.08;
   o.nu = 0.0; // no Poisson coupling: the bar and plane-wave speeds are both sqrt(E / rho)
@@ -605,4 +616,25 @@ TEST(CorrespondenceStableDt, StableBelowLimitUnstableAbove) {
     EXPECT_LT(below, 10.0);
     EXPECT_GT(above, 1e6);
   }
+}
+
+// Measurement behind the recommended coefficient in docs/models.md (not a check; run with
+// --gtest_also_run_disabled_tests): spurious-mode stiffness and bar wave-speed error vs G.
+TEST(CorrespondenceMeasure, DISABLED_StabilisationCoefficientSweep) {
+  const double c = std::sqrt(1.2e8 / 900.0);
+  const double bulk = 1.2e8 / (3 * (1 - 2 * 0.3));
+  const double pmb_scale =
+      18 * bulk / (std::numbers::pi * std::pow(0.03015, 4)) * 122 * 1e-6 / 0.02;
+  std::printf("%-12s %8s %14s %12s\n", "type", "G", "k_cb/k_pmb", "wave err");
+  std::printf("%-12s %8s %14.3e %12.4f\n", "none", "-",
+              checkerboard_mode("{type: none}", 1).stiffness / pmb_scale,
+              bar_wave_speed(0.01) / c - 1.0);
+  for (const char* kind : {"littlewood", "silling2017", "wan2019"})
+    for (double g : {0.01, 0.1, 0.3, 1.0}) {
+      char stab[128];
+      std::snprintf(stab, sizeof stab, "{type: %s, coefficient: %g}", kind, g);
+      std::printf("%-12s %8g %14.3e %12.4f\n", kind, g,
+                  checkerboard_mode(stab, 1).stiffness / pmb_scale,
+                  bar_wave_speed(0.01, stab) / c - 1.0);
+    }
 }
