@@ -3,6 +3,7 @@
 #include "icepd/checkpoint.hpp"
 #include "icepd/scene.hpp"
 #include "icepd/solver.hpp"
+#include "icepd/stability.hpp"
 #include "icepd/version.hpp"
 
 #include <mpi.h>
@@ -144,6 +145,9 @@ int main_entry(int argc, char** argv) {
   } catch (const InputError& e) {
     if (rank == 0) std::fprintf(stderr, "icepd: error: %s\n", e.what());
     status = 2;
+  } catch (const StabilityError& e) { // collective: every rank holds the same message
+    if (rank == 0) std::fprintf(stderr, "icepd: error: %s\n", e.what());
+    status = kExitUnstable;
   } catch (const std::exception& e) {
     std::fprintf(stderr, "icepd: error (rank %d): %s\n", rank, e.what());
     std::fflush(stderr);

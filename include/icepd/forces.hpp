@@ -40,6 +40,10 @@ public:
   virtual std::vector<double> checkpoint_state() const { return {}; }
   // Restore it (before on_restart), possibly on another rank count (e.g. give totals to rank 0).
   virtual void restore_checkpoint_state(const std::vector<double>& /*values*/) {}
+  // Energy (J) lost by this rank's owned points to bond breaking since the start: the stored
+  // energy of each bond side at the evaluation that broke it. Not collective (the energy
+  // balance of src/stability.cpp reduces it).
+  virtual double dissipated_energy() const { return 0.0; }
   // Bytes of memory the term holds, for `icepd check`.
   virtual double memory_bytes() const { return 0.0; }
   // Add this rank's share of the force (N) the term exerts on each rigid body, from the
