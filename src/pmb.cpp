@@ -1,6 +1,14 @@
 #include "icepd/pmb.hpp"
 
+#include <algorithm>
 #include <cmath>
+#include <cstdint>
+#if defined(__AVX512F__)
+#include <immintrin.h>
+// GCC 12 warns about the deliberately undefined vectors inside its own AVX-512 intrinsics
+// (_mm512_undefined_pd, GCC PR 105593) wherever they are inlined: a false positive.
+#pragma GCC diagnostic ignored "-Wmaybe-uninitialized"
+#endif
 #include <limits>
 #include <numbers>
 
@@ -26,6 +34,15 @@ PmbTerm::PmbTerm(const Scene& scene, Domain& domain, std::size_t material)
   density_ = mat.density;
   failure_ = mat.failure.kind == FailureKind::CriticalStretch;
   critical_stretch_ = mat.failure.critical_stretch;
+  // 4 per point plus room to start at a 32-byte boundary.
+  y_.assign(static_cast<std::size_t>(4 * d_.n_local() + 4), 0.0);
+  const auto misalign = reinterpret_cast<std::uintptr_t>(y_.data()) % 32;
+  y4_ = y_.data() + (misalign ? (32 - misalign) / sizeof(double) : 0);
+  build_length_classes();
+  // Lattice scenes give every point the same volume: then V_j needs no gather.
+  const auto& vol = d_.volume;
+  if (!vol.empty() && std::all_of(vol.begin(), vol.end(), [&](double v) { return v == vol[0]; }))
+    uniform_volume_ = vol[0];
 }
 
 std::string PmbTerm::describe() const {
@@ -36,29 +53,31 @@ std::string PmbTerm::describe() const {
 
 namespace {
 
-// One pass over the owned points of the material. Failure and energy are compile-time so the
-// inner loop carries no unused branch.
+// One pass over the owned points of the material, scalar form (any CPU). Failure and energy are
+// compile-time so the inner loop carries no unused branch. y = x + u, 4 per local point
+// (x, y, z, 0: the layout the vector kernel loads one point at a time).
 template <bool Failure, bool Energy>
 double pmb_pass(const std::int32_t* rows, std::size_t nrows, const long* offset,
                 const std::int32_t* neighbor, const double* length, std::uint8_t* intact,
-                const double* x, const double* u, const double* volume, double c, double sc,
-                double* force) {
+                const double* y, const double* volume, double c, double sc, double* force,
+                double& dissipated) {
   double energy = 0.0;
   for (std::size_t r = 0; r < nrows; ++r) {
     const std::int32_t i = rows[r];
-    const double yi0 = x[3 * i] + u[3 * i], yi1 = x[3 * i + 1] + u[3 * i + 1],
-                 yi2 = x[3 * i + 2] + u[3 * i + 2];
+    const double yi0 = y[4 * i], yi1 = y[4 * i + 1], yi2 = y[4 * i + 2];
     double f0 = 0.0, f1 = 0.0, f2 = 0.0, w = 0.0;
     for (long b = offset[i]; b < offset[i + 1]; ++b) {
       if (!intact[b]) continue;
       const std::int32_t j = neighbor[b];
-      const double e0 = x[3 * j] + u[3 * j] - yi0, e1 = x[3 * j + 1] + u[3 * j + 1] - yi1,
-                   e2 = x[3 * j + 2] + u[3 * j + 2] - yi2;
+      const double e0 = y[4 * j] - yi0, e1 = y[4 * j + 1] - yi1, e2 = y[4 * j + 2] - yi2;
       const double dist = std::sqrt(e0 * e0 + e1 * e1 + e2 * e2);
       const double s = (dist - length[b]) / length[b];
       if constexpr (Failure) {
         if (s > sc) {
           intact[b] = 0;
+          // Stored energy of this bond side at the break, 1/4 c s^2 |xi| V_j V_i: the balance's
+          // dissipation (the other end's owner books the other half).
+          dissipated += 0.25 * c * s * s * length[b] * volume[j] * volume[i];
           continue;
         }
       }
@@ -76,13 +95,144 @@ double pmb_pass(const std::int32_t* rows, std::size_t nrows, const long* offset,
   return energy;
 }
 
+#if defined(__AVX512F__) && defined(__AVX512BW__) && defined(__AVX512VL__)
+// The same pass, 8 bonds per AVX-512 vector. Lane k of a family always takes bonds
+// offset[i] + k, + 8 + k, ...: the grouping and the final lane reduction depend only on the
+// family (the same on every rank), never on where the family sits in memory, so each point's
+// sum is the same for every partition. The break test is the scalar one ((|y| - |xi|) / |xi|
+// > s_c, IEEE divide and sqrt); the rare breaks are booked lane by lane outside the vector
+// path. UniformVolume: every V_j equals `volume[0]` (lattice scenes), no gather for it.
+// y_j arrive as 8 aligned 256-bit loads (x, y, z, 0) transposed in registers: cheaper than
+// three 8-lane hardware gathers on AMD Zen (measured, docs/performance.md).
+// Classed: |xi| comes from a table of the term's distinct bond lengths through a 1-byte class
+// per bond (the same doubles as Domain::bond_length): 1 byte instead of 8 streamed per bond.
+template <bool Failure, bool Energy, bool UniformVolume, bool Classed>
+double pmb_pass_avx512(const std::int32_t* rows, std::size_t nrows, const long* offset,
+                       const std::int32_t* neighbor, const double* length,
+                       const std::uint8_t* length_class, const double* length_table,
+                       std::uint8_t* intact, const double* y, const double* volume, double c,
+                       double sc, double* force, double& dissipated) {
+  const __m512d vc = _mm512_set1_pd(c), vsc = _mm512_set1_pd(sc), zero = _mm512_setzero_pd(),
+                one = _mm512_set1_pd(1.0), quarter_c = _mm512_set1_pd(0.25 * c);
+  const __m512d uniform_v = _mm512_set1_pd(UniformVolume ? volume[0] : 1.0);
+  const __m512i pick_x = _mm512_setr_epi64(0, 4, 1, 5, 8, 12, 9, 13),
+                pick_z = _mm512_setr_epi64(2, 6, 3, 7, 10, 14, 11, 15);
+  double energy = 0.0;
+  for (std::size_t r = 0; r < nrows; ++r) {
+    const std::int32_t i = rows[r];
+    const __m512d yi0 = _mm512_set1_pd(y[4 * i]), yi1 = _mm512_set1_pd(y[4 * i + 1]),
+                  yi2 = _mm512_set1_pd(y[4 * i + 2]);
+    __m512d f0 = zero, f1 = zero, f2 = zero, w = zero;
+    const long end = offset[i + 1];
+    for (long b = offset[i]; b < end; b += 8) {
+      const long left = end - b;
+      const __mmask8 live = left >= 8 ? __mmask8(0xff) : __mmask8((1u << left) - 1u);
+      const __m128i flags = _mm_maskz_loadu_epi8(live, intact + b);
+      __mmask8 m = __mmask8(_mm_test_epi8_mask(flags, flags) & live);
+      if (!m) continue;
+      // Neighbour indices (lanes past the family end read point 0: a valid address, masked).
+      alignas(32) std::int32_t tail[8];
+      const std::int32_t* jp = neighbor + b;
+      if (left < 8) {
+        _mm256_store_si256(reinterpret_cast<__m256i*>(tail),
+                           _mm256_maskz_loadu_epi32(live, neighbor + b));
+        jp = tail;
+      }
+      const auto pair = [&](int k) {
+        return _mm512_insertf64x4(_mm512_castpd256_pd512(_mm256_load_pd(y + 4 * jp[k])),
+                                  _mm256_load_pd(y + 4 * jp[k + 1]), 1);
+      };
+      const __m512d p01 = pair(0), p23 = pair(2), p45 = pair(4), p67 = pair(6);
+      // lo = [x0 x2 z0 z2 x1 x3 z1 z3] (and 4..7), hi = the same with y and the pad.
+      const __m512d lo_a = _mm512_unpacklo_pd(p01, p23), hi_a = _mm512_unpackhi_pd(p01, p23);
+      const __m512d lo_b = _mm512_unpacklo_pd(p45, p67), hi_b = _mm512_unpackhi_pd(p45, p67);
+      const __m512d e0 = _mm512_sub_pd(_mm512_permutex2var_pd(lo_a, pick_x, lo_b), yi0);
+      const __m512d e1 = _mm512_sub_pd(_mm512_permutex2var_pd(hi_a, pick_x, hi_b), yi1);
+      const __m512d e2 = _mm512_sub_pd(_mm512_permutex2var_pd(lo_a, pick_z, lo_b), yi2);
+      __m512d len;
+      if constexpr (Classed) // the class array is padded: 8 bytes are always readable
+        len = _mm512_mask_i32gather_pd(one, m,
+                                       _mm256_cvtepu8_epi32(_mm_loadl_epi64(
+                                           reinterpret_cast<const __m128i*>(length_class + b))),
+                                       length_table, 8);
+      else
+        len = _mm512_mask_loadu_pd(one, m, length + b);
+      const __m512d dist =
+          _mm512_sqrt_pd(_mm512_fmadd_pd(e2, e2, _mm512_fmadd_pd(e1, e1, _mm512_mul_pd(e0, e0))));
+      const __m512d s = _mm512_div_pd(_mm512_sub_pd(dist, len), len);
+      if constexpr (Failure) {
+        const __mmask8 broke = _mm512_mask_cmp_pd_mask(m, s, vsc, _CMP_GT_OQ);
+        if (broke) {
+          alignas(64) double s_lane[8];
+          _mm512_store_pd(s_lane, s);
+          for (int k = 0; k < 8; ++k) {
+            if (!(broke >> k & 1)) continue;
+            const long bk = b + k;
+            const double sk = s_lane[k];
+            intact[bk] = 0;
+            // Stored energy of this bond side at the break, 1/4 c s^2 |xi| V_j V_i: the
+            // balance's dissipation (the other end's owner books the other half).
+            dissipated += 0.25 * c * sk * sk * length[bk] * volume[neighbor[bk]] * volume[i];
+          }
+          m = __mmask8(m & ~broke);
+        }
+      }
+      const __m512d vj =
+          UniformVolume
+              ? uniform_v
+              : _mm512_mask_i32gather_pd(
+                    one, m, _mm256_loadu_si256(reinterpret_cast<const __m256i*>(jp)), volume, 8);
+      const __m512d t = _mm512_div_pd(_mm512_mul_pd(_mm512_mul_pd(vc, s), vj), dist);
+      f0 = _mm512_mask3_fmadd_pd(t, e0, f0, m);
+      f1 = _mm512_mask3_fmadd_pd(t, e1, f1, m);
+      f2 = _mm512_mask3_fmadd_pd(t, e2, f2, m);
+      if constexpr (Energy)
+        w = _mm512_mask3_fmadd_pd(_mm512_mul_pd(_mm512_mul_pd(quarter_c, s), s),
+                                  _mm512_mul_pd(len, vj), w, m);
+    }
+    force[3 * i] += _mm512_reduce_add_pd(f0);
+    force[3 * i + 1] += _mm512_reduce_add_pd(f1);
+    force[3 * i + 2] += _mm512_reduce_add_pd(f2);
+    if constexpr (Energy) energy += _mm512_reduce_add_pd(w) * volume[i];
+  }
+  return energy;
+}
+#endif
+
 } // namespace
 
 void PmbTerm::add_forces(ForceInput& in) {
+  // Current positions once per pass (x, y, z, 0 per point, 32-byte aligned): the bond loop
+  // then loads one 256-bit vector per neighbour.
+  const long n = d_.n_local();
+  const double* x = d_.x.data();
+  double* y = y4_;
+  for (long k = 0; k < n; ++k) {
+    y[4 * k] = x[3 * k] + in.u[3 * k];
+    y[4 * k + 1] = x[3 * k + 1] + in.u[3 * k + 1];
+    y[4 * k + 2] = x[3 * k + 2] + in.u[3 * k + 2];
+    y[4 * k + 3] = 0.0;
+  }
+
   const auto run = [&]<bool F, bool E>() {
+#if defined(__AVX512F__) && defined(__AVX512BW__) && defined(__AVX512VL__)
+    const auto vec = [&]<bool U, bool C>() {
+      return pmb_pass_avx512<F, E, U, C>(
+          rows_.data(), rows_.size(), d_.bond_offset.data(), d_.bond_neighbor.data(),
+          d_.bond_length.data(), length_class_.data(), length_table_.data(), d_.bond_intact.data(),
+          y, d_.volume.data(), c_, critical_stretch_, in.force, dissipated_);
+    };
+    const bool classed = !length_table_.empty();
+    if (uniform_volume_ > 0.0)
+      return classed ? vec.template operator()<true, true>()
+                     : vec.template operator()<true, false>();
+    return classed ? vec.template operator()<false, true>()
+                   : vec.template operator()<false, false>();
+#else
     return pmb_pass<F, E>(rows_.data(), rows_.size(), d_.bond_offset.data(),
-                          d_.bond_neighbor.data(), d_.bond_length.data(), d_.bond_intact.data(),
-                          d_.x.data(), in.u, d_.volume.data(), c_, critical_stretch_, in.force);
+                          d_.bond_neighbor.data(), d_.bond_length.data(), d_.bond_intact.data(), y,
+                          d_.volume.data(), c_, critical_stretch_, in.force, dissipated_);
+#endif
   };
   double e = 0.0;
   if (failure_)
@@ -92,6 +242,28 @@ void PmbTerm::add_forces(ForceInput& in) {
     e = in.want_energy ? run.template operator()<false, true>()
                        : run.template operator()<false, false>();
   in.energy += e;
+}
+
+void PmbTerm::build_length_classes() {
+  // A lattice has few distinct |xi| (175 on the benchmark plate, rounding included): index them.
+  std::vector<double> table;
+  for (std::int32_t i : rows_)
+    for (long b = d_.bond_offset[i]; b < d_.bond_offset[i + 1]; ++b)
+      table.push_back(d_.bond_length[b]);
+  std::sort(table.begin(), table.end());
+  table.erase(std::unique(table.begin(), table.end()), table.end());
+  if (table.size() > 256) return; // not a lattice: stream bond_length
+  length_class_.assign(static_cast<std::size_t>(d_.n_bonds()) + 8, 0);
+  for (std::int32_t i : rows_)
+    for (long b = d_.bond_offset[i]; b < d_.bond_offset[i + 1]; ++b)
+      length_class_[b] = static_cast<std::uint8_t>(
+          std::lower_bound(table.begin(), table.end(), d_.bond_length[b]) - table.begin());
+  length_table_ = std::move(table);
+}
+
+double PmbTerm::memory_bytes() const {
+  return 8.0 * static_cast<double>(y_.size() + length_table_.size()) +
+         static_cast<double>(length_class_.size()) + 4.0 * static_cast<double>(rows_.size());
 }
 
 double PmbTerm::stable_dt() const {
