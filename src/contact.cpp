@@ -282,6 +282,21 @@ void ContactTerm::add_body_forces(std::vector<double>& force_on_body) const {
     force_on_body[k] += body_force_[k];
 }
 
+std::vector<double> ContactTerm::checkpoint_state() const {
+  double local[2] = {work_, last_power_}, total[2] = {0, 0};
+  MPI_Allreduce(local, total, 2, MPI_DOUBLE, MPI_SUM, d_.comm);
+  return {total[0], total[1], last_time_, have_last_ ? 1.0 : 0.0};
+}
+
+void ContactTerm::restore_checkpoint_state(const std::vector<double>& values) {
+  if (values.size() != 4) return;
+  // Totals go to rank 0 so that the reduced work continues unchanged on any rank count.
+  work_ = d_.rank == 0 ? values[0] : 0.0;
+  last_power_ = d_.rank == 0 ? values[1] : 0.0;
+  last_time_ = values[2];
+  have_last_ = values[3] != 0.0;
+}
+
 double ContactTerm::contact_energy() const {
   double total = 0.0;
   MPI_Allreduce(&energy_, &total, 1, MPI_DOUBLE, MPI_SUM, d_.comm);

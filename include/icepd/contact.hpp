@@ -28,6 +28,9 @@ public:
   void add_forces(ForceInput& in) override;
   double stable_dt() const override;
   double memory_bytes() const override;
+  // Accumulated pile work and the last power sample (rank totals), for restarts.
+  std::vector<double> checkpoint_state() const override;
+  void restore_checkpoint_state(const std::vector<double>& values) override;
   // Force on each rigid body from this rank's deformable points at the last evaluation (N).
   void add_body_forces(std::vector<double>& force_on_body) const override;
 

@@ -1,0 +1,137 @@
+"""ParaView can show a run: open fields.xdmf of a small ice-cylinder run with pvpython (Debian's
+paraview + python3-paraview, installed by tools/setup-paraview), colour the points by damage,
+render to PNG and check the picture: not blank, the plate's footprint and aspect ratio, and
+both undamaged (blue) and damaged (red) points in the Jet colour map.
+
+Debian's pvpython renders through X only (no EGL/OSMesa build), so without a DISPLAY the test
+starts its own Xvfb (-noreset: the server must survive pvpython's first probe connection)."""
+
+import json
+import os
+import shutil
+import subprocess
+import time
+import unittest
+
+import numpy as np
+import matplotlib.image
+
+import icepd_run
+from test_ice_cylinder import PILE_X0, PLATE, run_small
+
+RENDER = r'''
+import json, sys
+from paraview.simple import *
+xdmf, png = sys.argv[1], sys.argv[2]
+# The legacy XDMF reader builds one vertex cell per point from the Polyvertex topology.
+reader = XDMFReader(FileNames=[xdmf])
+times = [float(t) for t in reader.TimestepValues]
+reader.UpdatePipeline(times[-1])
+info = reader.GetDataInformation()
+view = CreateRenderView()
+view.ViewSize = [640, 480]
+view.ViewTime = times[-1]
+view.OrientationAxesVisibility = 0
+view.Background = [1, 1, 1]
+try:
+    view.UseColorPaletteForBackground = 0  # ParaView >= 5.10
+except AttributeError:
+    pass
+disp = Show(reader, view)
+disp.SetRepresentationType("Points")
+disp.PointSize = 6
+ColorBy(disp, ("POINTS", "damage"))
+lut = GetColorTransferFunction("damage")
+lut.ApplyPreset("Jet", True)
+lut.RescaleTransferFunction(0.0, 1.0)
+view.CameraPosition = [0.1, 0.1, 1.0]   # top view of the plate
+view.CameraFocalPoint = [0.1, 0.1, 0.0]
+view.CameraViewUp = [0, 1, 0]
+view.ResetCamera()
+Render(view)
+SaveScreenshot(png, view, ImageResolution=[640, 480])
+print("RESULT " + json.dumps({"points": info.GetNumberOfPoints(), "cells": info.GetNumberOfCells(),
+                              "damage_range": list(reader.PointData["damage"].GetRange()),
+                              "times": times}))
+'''
+
+
+def start_xvfb():
+    """Start Xvfb on a free display; returns (process, display) or (None, None)."""
+    xvfb = shutil.which("Xvfb")
+    if not xvfb:
+        return None, None
+    for n in range(90, 140):
+        if os.path.exists("/tmp/.X11-unix/X%d" % n) or os.path.exists("/tmp/.X%d-lock" % n):
+            continue
+        proc = subprocess.Popen([xvfb, ":%d" % n, "-screen", "0", "1024x768x24", "-nolisten",
+                                 "tcp", "-noreset"], stdout=subprocess.DEVNULL,
+                                stderr=subprocess.DEVNULL)
+        for _ in range(100):
+            if os.path.exists("/tmp/.X11-unix/X%d" % n) or proc.poll() is not None:
+                break
+            time.sleep(0.1)
+        if proc.poll() is None:
+            return proc, ":%d" % n
+    return None, None
+
+
+@unittest.skipIf(shutil.which("pvpython") is None,
+                 "pvpython not installed (run tools/setup-paraview to install Debian's ParaView)")
+class ParaViewRender(unittest.TestCase):
+    def test_damage_picture_of_the_plate(self):
+        with icepd_run.tempdir() as tmp:
+            out = os.path.join(tmp, "run")
+            run_small(out, 1, ["--set", "time.end_time=0.012"])
+            script = os.path.join(tmp, "render.py")
+            with open(script, "w") as f:
+                f.write(RENDER)
+            png = os.path.join(tmp, "damage.png")
+            env = dict(os.environ)
+            xvfb = None
+            if not env.get("DISPLAY"):
+                xvfb, display = start_xvfb()
+                if xvfb is None:
+                    self.skipTest("no DISPLAY and no Xvfb: Debian's pvpython needs an X server "
+                                  "(tools/setup-paraview installs xvfb)")
+                env["DISPLAY"] = display
+            try:
+                proc = subprocess.run(["pvpython", script, os.path.join(out, "fields.xdmf"), png],
+                                      env=env, capture_output=True, text=True, timeout=600)
+            finally:
+                if xvfb is not None:
+                    xvfb.terminate()
+                    xvfb.wait(timeout=30)
+            self.assertEqual(proc.returncode, 0, "pvpython failed:\n%s\n%s" %
+                             (proc.stdout[-3000:], proc.stderr[-3000:]))
+            line = [l for l in proc.stdout.splitlines() if l.startswith("RESULT ")][-1]
+            info = json.loads(line[len("RESULT "):])
+            image = matplotlib.image.imread(png)[:, :, :3]
+        n_points = int(np.prod([round(PLATE[0] / 0.01), round(PLATE[1] / 0.01),
+                                round(PLATE[2] / 0.01)]))
+        self.assertGreater(info["points"], n_points)  # plate + pile points
+        self.assertEqual(info["cells"], info["points"], "one vertex cell per point")
+        self.assertEqual(info["damage_range"][0], 0.0)
+        self.assertGreater(info["damage_range"][1], 0.0, "the run should have damaged the ice")
+
+        # Not blank: the non-white pixels cover a plausible part of the picture.
+        ink = np.any(image < 0.9, axis=2)
+        fraction = ink.mean()
+        self.assertGreater(fraction, 0.02, "picture is (nearly) blank")
+        self.assertLess(fraction, 0.9)
+        # The drawn footprint has the aspect of plate + pile seen from above.
+        rows, cols = np.flatnonzero(ink.any(axis=1)), np.flatnonzero(ink.any(axis=0))
+        aspect = (cols[-1] - cols[0] + 1) / (rows[-1] - rows[0] + 1)
+        expected = (PLATE[0] - (PILE_X0 - 0.025)) / PLATE[1]
+        self.assertAlmostEqual(aspect, expected, delta=0.2 * expected)
+        # Jet colours: undamaged points blue, damaged ones red; blue dominates.
+        r, g, b = image[..., 0], image[..., 1], image[..., 2]
+        blue = ink & (b > 0.5) & (r < 0.3)
+        red = ink & (r > 0.4) & (b < 0.3) & (g < 0.5)  # Jet ends at dark red (0.5, 0, 0)
+        self.assertGreater(blue.sum(), 0)
+        self.assertGreater(red.sum(), 0, "no damaged (red) points drawn")
+        self.assertGreater(blue.sum(), red.sum())
+
+
+if __name__ == "__main__":
+    unittest.main()
