@@ -107,6 +107,14 @@ EnergyLedger::EnergyLedger(const Scene& scene, const Domain& domain,
       points_.push_back(static_cast<std::int32_t>(i));
       mass_.push_back(density[i] * domain.volume[i]);
     }
+  double floor_local = 0.0;
+  for (long i = 0; i < domain.n_owned; ++i) {
+    const Body& b = scene.bodies[domain.body[i]];
+    if (!b.rigid)
+      floor_local += 0.5 * scene.material_of(b).bulk_modulus() * 9e-12 * domain.volume[i];
+  }
+  MPI_Allreduce(&floor_local, &energy_floor, 1, MPI_DOUBLE, MPI_SUM, domain.comm);
+  energy_floor = std::max(energy_floor, std::numeric_limits<double>::min());
   last_u_.assign(3 * points_.size(), 0.0);
   last_f_.assign(3 * points_.size(), 0.0);
   rigid_ref_.assign(scene.bodies.size(), -1);
@@ -158,9 +166,9 @@ double EnergyLedger::local_prescribed_kinetic(const double* v) const {
   return e;
 }
 
-double EnergyLedger::relative_error(double energy, double initial, double work, double dissipated) {
-  const double scale =
-      std::max({std::abs(initial), std::abs(work), std::numeric_limits<double>::min()});
+double EnergyLedger::relative_error(double energy, double initial, double work, double dissipated,
+                                    double floor) {
+  const double scale = std::max({std::abs(initial), std::abs(work), floor});
   return std::abs(energy - initial - work + dissipated) / scale;
 }
 
@@ -179,7 +187,7 @@ EnergyLedger::Balance EnergyLedger::balance(const double* v, double kinetic, dou
   Balance b;
   b.external_work = total[0] - initial_prescribed_kinetic + total[1];
   b.dissipated = total[2];
-  b.error = relative_error(energy, initial_energy, b.external_work, b.dissipated);
+  b.error = relative_error(energy, initial_energy, b.external_work, b.dissipated, energy_floor);
   if (std::isfinite(b.error))
     max_balance_error = std::max(max_balance_error, b.error);
   else
@@ -308,11 +316,17 @@ void StabilityGuard::check(long step, double time) {
   }
   const double work = total[kPrescribedKinetic] - ledger.initial_prescribed_kinetic + total[kWork];
   reference_energy_ =
-      std::max({std::abs(ledger.initial_energy), std::abs(work), settings_.energy_floor});
+      std::max({std::abs(ledger.initial_energy), std::abs(work), ledger.energy_floor});
 
   if (total[kNanFlag] != 0)
     trip(step, time, total[kNanWhat] != 0 ? "velocity" : "displacement",
          static_cast<long>(total[kNanPoint]), "is not finite (NaN or Inf)");
+  if (total[kStepRatio] > settings_.max_step_fraction)
+    trip(step, time, "step length", static_cast<long>(total[kStepPoint]),
+         "moves |v| dt = " + num(total[kStepRatio]) +
+             " dx in one step (|v| = " + num(total[kStepRatio] * dx / dt) +
+             " m/s), more than the allowed " + num(settings_.max_step_fraction) + " dx");
+
   if (total[kKinetic] > settings_.runaway_factor * reference_energy_)
     trip(step, time, "kinetic energy", static_cast<long>(total[kStepPoint]),
          num(total[kKinetic]) + " J exceeds " + num(settings_.runaway_factor) +
@@ -320,12 +334,6 @@ void StabilityGuard::check(long step, double time) {
              " J (E0 = " + num(ledger.initial_energy) + " J, W_ext = " + num(work) +
              " J); the named point is the fastest, |v| = " + num(total[kStepRatio] * dx / dt) +
              " m/s");
-  if (total[kStepRatio] > settings_.max_step_fraction)
-    trip(step, time, "step length", static_cast<long>(total[kStepPoint]),
-         "moves |v| dt = " + num(total[kStepRatio]) +
-             " dx in one step (|v| = " + num(total[kStepRatio] * dx / dt) +
-             " m/s), more than the allowed " + num(settings_.max_step_fraction) + " dx");
-
   // A good state: keep it for the diagnostic snapshot of a later failure.
   const double* uu = s_.displacement();
   good_u_.assign(uu, uu + 3 * n);

@@ -68,8 +68,12 @@ public:
   };
   Balance balance(const double* v, double kinetic, double strain, double contact,
                   const std::vector<std::unique_ptr<ForceTerm>>& terms);
-  // Relative error |E - E0 - W + D| / max(|E0|, |W|, tiny).
-  static double relative_error(double energy, double initial, double work, double dissipated);
+  // Relative error |E - E0 - W + D| / max(|E0|, |W|, floor).
+  static double relative_error(double energy, double initial, double work, double dissipated,
+                               double floor);
+  // Energy below which the balance is round-off (J): the strain energy of the deformable
+  // bodies at a uniform strain of 1e-6, 1/2 k (3e-6)^2 V summed (same on every rank).
+  double energy_floor = 0.0;
 
   // For checkpoints: [work (this rank), E0, prescribed KE0, max error, has_reference].
   std::vector<double> state() const;
@@ -93,8 +97,7 @@ private:
 struct GuardSettings {
   long every = 1;                 // steps between checks
   double max_step_fraction = 0.5; // stop if |v| dt > fraction * dx at any point
-  double runaway_factor = 1e3;    // stop if KE > factor * max(|E0|, |W_ext|, floor)
-  double energy_floor = 1e-20;    // J: reference energy for a run with nothing moving
+  double runaway_factor = 1e3;    // stop if KE > factor * max(|E0|, |W_ext|, ledger floor)
   long inject_nan_step = -1, inject_runaway_step = -1, inject_point = -1;
   static GuardSettings from_options();
 };

@@ -15,7 +15,7 @@ bodies:
     shape: {type: box, min: [0, 0, 0], max: [0.08, 0.06, 0.03]}
   - name: pile
     rigid: true
-    shape: {type: cylinder, base: [-0.016, 0.03, -0.01], axis: z, radius: 0.01, length: 0.05}
+    shape: {type: cylinder, base: [-0.011, 0.03, -0.01], axis: z, radius: 0.01, length: 0.05}
     motion: {velocity: [1.0, 0, 0]}
 boundaries:
   - name: far-edge
