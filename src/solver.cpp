@@ -6,6 +6,8 @@
 #include "icepd/stability.hpp"
 #include "icepd/version.hpp"
 
+#include <sys/resource.h>
+
 #include <algorithm>
 #include <chrono>
 #include <cmath>
@@ -24,6 +26,14 @@ namespace {
 
 void check(PetscErrorCode code, const char* what) {
   if (code != 0) throw std::runtime_error(std::string("PETSc error in ") + what);
+}
+
+// User + system CPU seconds of this process.
+double process_cpu_seconds() {
+  rusage r{};
+  getrusage(RUSAGE_SELF, &r);
+  return static_cast<double>(r.ru_utime.tv_sec + r.ru_stime.tv_sec) +
+         1e-6 * static_cast<double>(r.ru_utime.tv_usec + r.ru_stime.tv_usec);
 }
 
 double wall_now() {
@@ -723,6 +733,7 @@ RunResult Solver::run(const RunOptions& options) {
   mon.start_wall = mon.last_progress = wall_now();
   MPI_Barrier(comm_);
   const double t0 = MPI_Wtime();
+  const double cpu0 = process_cpu_seconds();
   std::exception_ptr failure;
   try {
     advance(planned_steps_ - step0);
@@ -730,6 +741,11 @@ RunResult Solver::run(const RunOptions& options) {
     failure = std::current_exception();
   }
   const double wall = MPI_Wtime() - t0;
+  // CPU time of the stepping loop on the busiest rank: what a loaded, shared box still
+  // measures faithfully (tests/benchmarks/run-plate, docs/performance.md).
+  const double cpu_local = process_cpu_seconds() - cpu0;
+  double cpu_max = cpu_local;
+  MPI_Allreduce(&cpu_local, &cpu_max, 1, MPI_DOUBLE, MPI_MAX, comm_);
   TSMonitorCancel(ts_);
 
   RunResult result;
@@ -793,6 +809,7 @@ RunResult Solver::run(const RunOptions& options) {
         {"bonds", total_bonds},
         {"force_evaluations", force_evaluations - evals0},
         {"wall_time_s", wall},
+        {"cpu_time_s", cpu_max},
         {"bond_updates_per_s", result.bond_updates_per_s},
         {"partition_imbalance", partition_stats_.imbalance},
         {"partition_edge_cut", partition_stats_.edge_cut},
