@@ -121,9 +121,8 @@ std::vector<int> partition_for_parts(const Scene& scene, const PointCloud& cloud
   stats.method = bond_graph ? PartitionMethod::Points : PartitionMethod::Cells;
   std::vector<int> owner(static_cast<std::size_t>(cloud.size), 0);
   if (nparts > 1)
-    owner = scene.partition == PartitionMethod::Points
-                ? partition_bond_graph(scene, cloud, nparts, stats)
-                : partition_cell_graph(scene, cloud, nparts, stats);
+    owner = bond_graph ? partition_bond_graph(scene, cloud, nparts, stats)
+                       : partition_cell_graph(scene, cloud, nparts, stats);
   stats.points_per_rank.assign(static_cast<std::size_t>(nparts), 0);
   for (int r : owner) ++stats.points_per_rank[r];
   if (stats_out) *stats_out = stats;

@@ -97,7 +97,7 @@ int main(int argc, char** argv) {
           *std::max_element(stats.points_per_rank.begin(), stats.points_per_rank.end());
       const double owned_mean = static_cast<double>(cloud.size) / np;
       std::printf("%d,%ld,%s,%ld,%.1f,%zu,%.1f,%.1f,%.4f\n", np, cloud.size,
-                  scene.partition == PartitionMethod::Points ? "points" : "cells",
+                  stats.method == PartitionMethod::Points ? "points" : "cells",
                   *std::max_element(ghosts.begin(), ghosts.end()), mean_ghost, nb_max,
                   mean_boundary, owned_mean, static_cast<double>(owned_max) / owned_mean);
       std::fflush(stdout);
