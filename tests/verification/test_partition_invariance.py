@@ -1,5 +1,11 @@
-"""Bitwise partition invariance of a PMB scene with bond breaking: displacement, velocity and
-damage after 300 steps are identical on 1, 2 and 3 ranks (the METIS partitions differ)."""
+"""Bitwise partition invariance: every per-point field of a run with bond breaking is identical
+on 1, 2, 3 and 4 ranks (the METIS partitions differ; 4 ranks run oversubscribed on a 2-core box).
+
+- PMB (one ghost exchange: u);
+- LPS (adds the dilatation exchange between its two passes; bonds broken in the dilatation
+  pass must break at both ends on every partition);
+- correspondence (exchanges the Green strain for the Eq. 9 failure test and A = P K^-1 plus the
+  stabilisation data, and refreshes K^-1 of points that lost bonds)."""
 
 import unittest
 
@@ -7,29 +13,41 @@ import numpy as np
 
 import icepd_run
 
+RANKS = (1, 2, 3, 4)
+
 
 class PartitionInvariance(unittest.TestCase):
-    def test_pmb_breaking_bitwise_on_1_2_3_ranks(self):
-        scene = icepd_run.scene_path("tests", "scenes", "verification", "pmb-breaking.yaml")
+    def check_bitwise(self, scene_file, steps, fields):
+        scene = icepd_run.scene_path("tests", "scenes", "verification", scene_file)
         results = {}
         with icepd_run.tempdir() as tmp:
-            for ranks in (1, 2, 3):
+            for ranks in RANKS:
                 out = "%s/np%d" % (tmp, ranks)
                 icepd_run.run(scene, out, ranks=ranks)
                 results[ranks] = icepd_run.last_snapshot(out)
         ref = results[1]
-        self.assertEqual(ref["step"], 300)
+        self.assertEqual(ref["step"], steps)
         broken = np.count_nonzero(ref["damage"])
         self.assertGreater(broken, 0, "the scene must break bonds to test damage invariance")
         self.assertLess(broken, ref["damage"].size, "not everything should be broken")
-        for ranks in (2, 3):
-            for field in ("displacement", "velocity", "damage"):
+        self.assertGreater(np.abs(ref["displacement"]).max(), 0.0)
+        for ranks in RANKS[1:]:
+            for field in fields:
                 a, b = ref[field], results[ranks][field]
                 self.assertEqual(a.shape, b.shape)
-                diff = np.flatnonzero((a != b).reshape(a.shape[0], -1).any(axis=1))
-                self.assertEqual(diff.size, 0, "%s differs on %d ranks at %d points, first "
-                                 "scene id %s" % (field, ranks, diff.size,
-                                                  diff[:1].tolist()))
+                differ = np.flatnonzero((a != b).reshape(a.shape[0], -1).any(axis=1))
+                self.assertEqual(differ.size, 0, "%s differs on %d ranks at %d points, first "
+                                 "scene id %s" % (field, ranks, differ.size, differ[:1].tolist()))
+
+    def test_pmb_breaking(self):
+        self.check_bitwise("pmb-breaking.yaml", 300, ("displacement", "velocity", "damage"))
+
+    def test_lps_breaking(self):
+        self.check_bitwise("lps-invariance.yaml", 80, ("displacement", "velocity", "damage"))
+
+    def test_correspondence_breaking(self):
+        self.check_bitwise("correspondence-break.yaml", 300,
+                           ("displacement", "velocity", "damage", "von_mises_stress"))
 
 
 if __name__ == "__main__":
