@@ -18,6 +18,10 @@ materials:
     youngs_modulus: 120e6
     poisson_ratio: 0.3
     failure: {type: equivalent_strain, critical_equivalent_strain: 0.0325}
+    # Not in the paper. Without it the correspondence model's zero-energy modes let points
+    # near the first fracture run away (quick scene: 1066 J of kinetic energy from 7 J of pile
+    # work); docs/models.md recommends this value (docs/validation.md, Ice-cylinder scene).
+    stabilization: {type: silling2017, coefficient: 0.1}
 bodies:
   - name: ice
     material: ice

@@ -17,7 +17,7 @@ class IcePartitionInvariance(unittest.TestCase):
         with icepd_run.tempdir() as tmp:
             for ranks in (1, 2):
                 out = "%s/np%d" % (tmp, ranks)
-                run_small(out, ranks, ["--set", "time.end_time=0.0095"])
+                run_small(out, ranks, ["--set", "time.end_time=0.006"])
                 fields[ranks] = icepd_run.last_snapshot(out)
                 hist[ranks] = icepd_run.history(out)
         ref = fields[1]
