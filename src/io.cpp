@@ -675,7 +675,11 @@ std::string FieldWriter::Impl::xdmf_text() const {
     x << "      <Grid Name=\"" << g << "\" GridType=\"Uniform\">\n"
       << "        <Time Value=\"" << format_double(snap.time) << "\"/>\n"
       << "        <Topology TopologyType=\"Polyvertex\" NumberOfElements=\"" << n
-      << "\" NodesPerElement=\"1\"/>\n"
+      << "\" NodesPerElement=\"1\">\n"
+      << "          <DataItem Dimensions=\"" << n
+      << "\" NumberType=\"Int\" Precision=\"4\" Format=\"HDF\">" << h5
+      << ":/connectivity</DataItem>\n"
+      << "        </Topology>\n"
       << "        <Geometry GeometryType=\"XYZ\">\n"
       << "          <DataItem Dimensions=\"" << n
       << " 3\" NumberType=\"Float\" Precision=\"8\" Format=\"HDF\">" << h5
@@ -797,6 +801,11 @@ FieldWriter::FieldWriter(MPI_Comm comm, const std::string& h5_path, const std::s
       Hid body = s.create_dataset(s.file.get(), "body", H5T_STD_I32LE, 1, "/body");
       s.write_rows(body.get(), H5T_NATIVE_INT, 1, body_index, "/body");
       write_string_array_attribute(body.get(), "bodies", body_names, h5_path, "/body");
+      // ParaView's Xdmf3 reader builds Polyvertex cells only from an explicit connectivity.
+      std::vector<int> point_index(static_cast<std::size_t>(rows));
+      for (long k = 0; k < rows; ++k) point_index[k] = static_cast<int>(first_row + k);
+      Hid conn = s.create_dataset(s.file.get(), "connectivity", H5T_STD_I32LE, 1, "/connectivity");
+      s.write_rows(conn.get(), H5T_NATIVE_INT, 1, point_index.data(), "/connectivity");
       std::string joined;
       for (std::size_t i = 0; i < body_names.size(); ++i) {
         joined += (i > 0 ? "," : "") + body_names[i];

@@ -23,9 +23,11 @@ RENDER = r'''
 import json, sys
 from paraview.simple import *
 xdmf, png = sys.argv[1], sys.argv[2]
-# The legacy XDMF reader builds one vertex cell per point from the Polyvertex topology.
-reader = XDMFReader(FileNames=[xdmf])
-times = [float(t) for t in reader.TimestepValues]
+# The reader ParaView picks for .xdmf (Xdmf3), as a user opening the file gets it; the
+# Polyvertex topology's connectivity gives one vertex cell per point.
+reader = OpenDataFile(xdmf)
+tv = reader.TimestepValues  # a bare float when the file has one snapshot
+times = [float(t) for t in tv] if hasattr(tv, "__iter__") else [float(tv)]
 reader.UpdatePipeline(times[-1])
 info = reader.GetDataInformation()
 view = CreateRenderView()
