@@ -5,6 +5,10 @@
 //   /family_size (N,)                      i32, bonds of point p (scene-id order)
 //   /bond_intact (B,)                      u8, each point's family in family order (families are
 //                                          sorted by neighbour scene id), points in scene-id order
+//   /ledger_trapezoid (N,6)                f64, the energy ledger's last trapezoid node (u, f V)
+//                                          of each prescribed point (0 elsewhere), scene-id order
+//   attributes "ledger" and "term:<name>"  the ledger's and the terms' running sums (per rank,
+//                                          include/icepd/rank_values.hpp)
 // Nothing depends on the partition, so any rank count can restart it. The file is written as
 // checkpoint-<step>.h5.tmp, fsynced and renamed, so a kill never leaves a half-written file under
 // the final name.
@@ -12,6 +16,7 @@
 
 #include "icepd/io.hpp"
 #include "icepd/solver.hpp"
+#include "icepd/stability.hpp"
 #include "icepd/version.hpp"
 
 #include <hdf5.h>
@@ -507,6 +512,10 @@ std::string write_checkpoint(Solver& solver, const std::string& dir, long histor
     }
   }
   const std::vector<double> nat = to_natural_block(d, packed.data(), bs);
+  EnergyLedger& ledger = solver.energy_ledger();
+  const std::vector<double> ledger_state = ledger.state(); // collective
+  const std::vector<double> trapezoid = ledger.trapezoid_nodes();
+  const std::vector<double> trapezoid_nat = to_natural_block(d, trapezoid.data(), 6);
   std::vector<std::int32_t> family(static_cast<std::size_t>(d.natural_rows));
   std::vector<std::uint8_t> intact;
   for (long r = 0; r < d.natural_rows; ++r) {
@@ -553,6 +562,9 @@ std::string write_checkpoint(Solver& solver, const std::string& dir, long histor
       const std::vector<double> values = term->checkpoint_state(); // collective
       if (!values.empty()) f.attr_doubles(("term:" + term->name()).c_str(), values);
     }
+    f.attr_doubles("ledger", ledger_state);
+    f.write_rows("ledger_trapezoid", H5T_IEEE_F64LE, H5T_NATIVE_DOUBLE, d.n_global, 6,
+                 d.natural_first, d.natural_rows, trapezoid_nat.data());
     f.write_rows("displacement", H5T_IEEE_F64LE, H5T_NATIVE_DOUBLE, d.n_global, 3, d.natural_first,
                  d.natural_rows, u.data());
     f.write_rows("velocity", H5T_IEEE_F64LE, H5T_NATIVE_DOUBLE, d.n_global, 3, d.natural_first,
@@ -615,7 +627,7 @@ CheckpointInfo load_checkpoint(Solver& solver, const std::string& path) {
   info.path = path;
   std::string error;
   bool input_problem = true; // a missing, damaged or foreign checkpoint is bad input
-  std::vector<double> u, v, packed_nat;
+  std::vector<double> u, v, packed_nat, ledger_state, trapezoid_nat;
   std::vector<std::vector<double>> term_state; // per term, in Solver::terms() order
   const long fam_max = max_family(d);
   const int words = words_for(fam_max);
@@ -667,6 +679,13 @@ CheckpointInfo load_checkpoint(Solver& solver, const std::string& path) {
     }
     for (const auto& term : CheckpointAccess::terms(solver))
       term_state.push_back(f.read_attr_doubles(("term:" + term->name()).c_str()));
+    // Checkpoints written before the ledger was saved lack both; its sums then restart at zero.
+    ledger_state = f.read_attr_doubles("ledger");
+    if (!ledger_state.empty()) {
+      trapezoid_nat.resize(static_cast<std::size_t>(6 * d.natural_rows));
+      f.read_rows("ledger_trapezoid", H5T_NATIVE_DOUBLE, d.n_global, 6, d.natural_first,
+                  d.natural_rows, trapezoid_nat.data());
+    }
     u.resize(static_cast<std::size_t>(3 * d.natural_rows));
     v.resize(u.size());
     f.read_rows("displacement", H5T_NATIVE_DOUBLE, d.n_global, 3, d.natural_first, d.natural_rows,
@@ -709,6 +728,9 @@ CheckpointInfo load_checkpoint(Solver& solver, const std::string& path) {
   const std::vector<double> owned_u = from_natural_block(d, u, 3);
   const std::vector<double> owned_v = from_natural_block(d, v, 3);
   const std::vector<double> packed = from_natural_block(d, packed_nat, bs);
+  // ledger_state was read from the same file by every rank: all take the same branch.
+  const std::vector<double> trapezoid =
+      ledger_state.empty() ? std::vector<double>{} : from_natural_block(d, trapezoid_nat, 6);
   std::string mismatch;
   for (long i = 0; i < d.n_owned && mismatch.empty(); ++i) {
     const long first = d.bond_offset[i], n = d.bond_offset[i + 1] - first;
@@ -741,6 +763,10 @@ CheckpointInfo load_checkpoint(Solver& solver, const std::string& path) {
   auto& terms = CheckpointAccess::terms(solver);
   for (std::size_t k = 0; k < terms.size(); ++k)
     if (!term_state[k].empty()) terms[k]->restore_checkpoint_state(term_state[k]);
+  if (!ledger_state.empty()) {
+    solver.energy_ledger().restore(ledger_state);
+    solver.energy_ledger().restore_trapezoid_nodes(trapezoid);
+  }
   for (auto& term : terms) term->on_restart(info.time);
   return info;
 }

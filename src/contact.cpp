@@ -1,6 +1,7 @@
 #include "icepd/contact.hpp"
 
 #include "icepd/discretization.hpp"
+#include "icepd/rank_values.hpp"
 
 #include <algorithm>
 #include <cmath>
@@ -283,18 +284,23 @@ void ContactTerm::add_body_forces(std::vector<double>& force_on_body) const {
 }
 
 std::vector<double> ContactTerm::checkpoint_state() const {
-  double local[2] = {work_, last_power_}, total[2] = {0, 0};
-  MPI_Allreduce(local, total, 2, MPI_DOUBLE, MPI_SUM, d_.comm);
-  return {total[0], total[1], last_time_, have_last_ ? 1.0 : 0.0};
+  // [last_time, have_last, then every rank's work and last power] (include/icepd/rank_values.hpp)
+  std::vector<double> out{last_time_, have_last_ ? 1.0 : 0.0};
+  const std::vector<double> per_rank = gather_rank_values(d_.comm, {work_, last_power_});
+  out.insert(out.end(), per_rank.begin(), per_rank.end());
+  return out;
 }
 
 void ContactTerm::restore_checkpoint_state(const std::vector<double>& values) {
-  if (values.size() != 4) return;
-  // Totals go to rank 0 so that the reduced work continues unchanged on any rank count.
-  work_ = d_.rank == 0 ? values[0] : 0.0;
-  last_power_ = d_.rank == 0 ? values[1] : 0.0;
-  last_time_ = values[2];
-  have_last_ = values[3] != 0.0;
+  if (values.size() < 4) return;
+  // Same rank count: each rank's own sums (bitwise continuation); else the totals on rank 0.
+  const std::vector<double> mine =
+      scatter_rank_values(d_.comm, std::vector<double>(values.begin() + 2, values.end()));
+  if (mine.size() != 2) return;
+  last_time_ = values[0];
+  have_last_ = values[1] != 0.0;
+  work_ = mine[0];
+  last_power_ = mine[1];
 }
 
 double ContactTerm::contact_energy() const {

@@ -1,5 +1,7 @@
 #include "icepd/pmb.hpp"
 
+#include "icepd/rank_values.hpp"
+
 #include <algorithm>
 #include <cmath>
 #include <cstdint>
@@ -278,6 +280,15 @@ double PmbTerm::stable_dt() const {
   double global = local;
   MPI_Allreduce(&local, &global, 1, MPI_DOUBLE, MPI_MIN, d_.comm);
   return global;
+}
+
+std::vector<double> PmbTerm::checkpoint_state() const {
+  return gather_rank_values(d_.comm, {dissipated_});
+}
+
+void PmbTerm::restore_checkpoint_state(const std::vector<double>& values) {
+  const std::vector<double> mine = scatter_rank_values(d_.comm, values);
+  if (mine.size() == 1) dissipated_ = mine[0];
 }
 
 } // namespace icepd

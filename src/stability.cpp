@@ -2,6 +2,7 @@
 
 #include "icepd/contact.hpp"
 #include "icepd/io.hpp"
+#include "icepd/rank_values.hpp"
 #include "icepd/solver.hpp"
 
 #include <hdf5.h>
@@ -195,19 +196,89 @@ EnergyLedger::Balance EnergyLedger::balance(const double* v, double kinetic, dou
   return b;
 }
 
+namespace {
+constexpr std::size_t kLedgerScalars = 5; // E0, KE0, max error, has_reference, have_last
+} // namespace
+
 std::vector<double> EnergyLedger::state() const {
-  return {work_local_, initial_energy, initial_prescribed_kinetic, max_balance_error,
-          has_reference ? 1.0 : 0.0};
+  // Per rank: [work, then per body: has a reference point, last u (3), last force share (3)].
+  std::vector<double> mine{work_local_};
+  for (std::size_t b = 0; b < rigid_ref_.size(); ++b) {
+    mine.push_back(rigid_ref_[b] >= 0 ? 1.0 : 0.0);
+    for (int c = 0; c < 3; ++c) mine.push_back(last_body_u_[3 * b + c]);
+    for (int c = 0; c < 3; ++c) mine.push_back(last_body_f_[3 * b + c]);
+  }
+  // have_last_ is the same on every rank (the first evaluation is collective).
+  std::vector<double> out{initial_energy, initial_prescribed_kinetic, max_balance_error,
+                          has_reference ? 1.0 : 0.0, have_last_ ? 1.0 : 0.0};
+  const std::vector<double> per_rank = gather_rank_values(d_.comm, mine);
+  out.insert(out.end(), per_rank.begin(), per_rank.end());
+  return out;
 }
 
-void EnergyLedger::restore(const std::vector<double>& values, bool keep_local_work) {
-  if (values.size() < 5) return;
-  work_local_ = keep_local_work ? values[0] : 0.0;
-  initial_energy = values[1];
-  initial_prescribed_kinetic = values[2];
-  max_balance_error = values[3];
-  has_reference = values[4] != 0.0;
-  have_last_ = false; // the first evaluation after a restart starts a new trapezoid
+void EnergyLedger::restore(const std::vector<double>& values) {
+  if (values.size() < kLedgerScalars + 2) return;
+  initial_energy = values[0];
+  initial_prescribed_kinetic = values[1];
+  max_balance_error = values[2];
+  has_reference = values[3] != 0.0;
+  have_last_ = values[4] != 0.0;
+  const std::vector<double> per_rank(values.begin() + kLedgerScalars, values.end());
+  const std::size_t bodies = rigid_ref_.size(), block = 1 + 7 * bodies;
+  if (static_cast<std::size_t>(per_rank[1]) != block) return;
+  const auto written_ranks = static_cast<std::size_t>(per_rank[0]);
+  const bool same_ranks = written_ranks == static_cast<std::size_t>(d_.ranks);
+  const std::vector<double> mine = scatter_rank_values(d_.comm, per_rank);
+  if (mine.size() != block) return;
+  work_local_ = mine[0];
+  if (same_ranks) {
+    for (std::size_t b = 0; b < bodies; ++b)
+      for (int c = 0; c < 3; ++c) {
+        last_body_u_[3 * b + c] = mine[1 + 7 * b + 1 + c];
+        last_body_f_[3 * b + c] = mine[1 + 7 * b + 4 + c];
+      }
+    return;
+  }
+  // Another rank count: every rank holding the body takes the displacement of a writing rank
+  // that held it, and the lowest such rank the total force (the sum of the shares).
+  for (std::size_t b = 0; b < bodies; ++b) {
+    const int holds = rigid_ref_[b] >= 0 ? d_.rank : d_.ranks;
+    int first_holder = d_.ranks;
+    MPI_Allreduce(&holds, &first_holder, 1, MPI_INT, MPI_MIN, d_.comm);
+    double u[3] = {0, 0, 0}, f[3] = {0, 0, 0};
+    bool have_u = false;
+    for (std::size_t r = 0; r < written_ranks; ++r) {
+      const double* row = &per_rank[2 + r * block + 1 + 7 * b];
+      if (row[0] != 0.0 && !have_u) {
+        have_u = true;
+        for (int c = 0; c < 3; ++c) u[c] = row[1 + c];
+      }
+      for (int c = 0; c < 3; ++c) f[c] += row[4 + c];
+    }
+    for (int c = 0; c < 3; ++c) {
+      last_body_u_[3 * b + c] = u[c];
+      last_body_f_[3 * b + c] = d_.rank == first_holder ? f[c] : 0.0;
+    }
+  }
+}
+
+std::vector<double> EnergyLedger::trapezoid_nodes() const {
+  std::vector<double> owned6(static_cast<std::size_t>(6 * d_.n_owned), 0.0);
+  for (std::size_t k = 0; k < points_.size(); ++k)
+    for (int c = 0; c < 3; ++c) {
+      owned6[static_cast<std::size_t>(6 * points_[k] + c)] = last_u_[3 * k + c];
+      owned6[static_cast<std::size_t>(6 * points_[k] + 3 + c)] = last_f_[3 * k + c];
+    }
+  return owned6;
+}
+
+void EnergyLedger::restore_trapezoid_nodes(const std::vector<double>& owned6) {
+  if (owned6.size() != static_cast<std::size_t>(6 * d_.n_owned)) return;
+  for (std::size_t k = 0; k < points_.size(); ++k)
+    for (int c = 0; c < 3; ++c) {
+      last_u_[3 * k + c] = owned6[static_cast<std::size_t>(6 * points_[k] + c)];
+      last_f_[3 * k + c] = owned6[static_cast<std::size_t>(6 * points_[k] + 3 + c)];
+    }
 }
 
 // ---------------------------------------------------------------------------------------

@@ -15,6 +15,9 @@ public:
   double stable_dt() const override;
   double micromodulus() const { return c_; }
   double dissipated_energy() const override { return dissipated_; }
+  // dissipated_ is this rank's running sum: saved per rank (include/icepd/rank_values.hpp).
+  std::vector<double> checkpoint_state() const override;
+  void restore_checkpoint_state(const std::vector<double>& values) override;
   double memory_bytes() const override;
 
 private:

@@ -75,9 +75,16 @@ public:
   // bodies at a uniform strain of 1e-6, 1/2 k (3e-6)^2 V summed (same on every rank).
   double energy_floor = 0.0;
 
-  // For checkpoints: [work (this rank), E0, prescribed KE0, max error, has_reference].
+  // For checkpoints (collective): the reference values and every rank's running sums (the
+  // constraint work and each rigid body's last displacement and force share), the same on
+  // every rank; restore() continues them on any rank count (include/icepd/rank_values.hpp).
   std::vector<double> state() const;
-  void restore(const std::vector<double>& values, bool keep_local_work);
+  void restore(const std::vector<double>& values);
+  // The last trapezoid node (u, then f V) of each owned prescribed deformable point, 6 per
+  // owned point (zero for the others): saved per point in scene-id order, so that the first
+  // evaluation after a restart closes the same trapezoid as the uninterrupted run.
+  std::vector<double> trapezoid_nodes() const;
+  void restore_trapezoid_nodes(const std::vector<double>& owned6);
 
 private:
   const Domain& d_;

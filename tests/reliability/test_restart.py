@@ -1,6 +1,7 @@
 """Checkpoint/restart: an interrupted and restarted run ends with the same fields and history as
 an uninterrupted one, on the same or a different rank count; a kill while a checkpoint is being
 written leaves the previous one usable; SIGTERM/SIGUSR1 checkpoint and stop cleanly."""
+import json
 import os
 import shlex
 import shutil
@@ -18,9 +19,9 @@ EXIT_CHECKPOINTED = 75
 
 
 # History columns integrated over time by the energy ledger and the material terms: they carry
-# state beyond u, v and bond_intact, which their owners still have to hand to the checkpoint
-# (ForceTerm::checkpoint_state / restore_checkpoint_state, EnergyLedger::state / restore).
-# test_energy_ledger_columns_survive_restart checks them and is an expected failure until then.
+# state beyond u, v and bond_intact, which their owners hand to the checkpoint
+# (ForceTerm::checkpoint_state / restore_checkpoint_state, EnergyLedger::state / restore and the
+# ledger's per-point trapezoid nodes). test_energy_ledger_columns_survive_restart checks them.
 LEDGER_COLUMNS = {"external_work", "dissipated_energy", "energy_balance_error"}
 
 
@@ -107,13 +108,32 @@ class RestartTest(unittest.TestCase):
                 self.assertEqual(r.returncode, 0, r.stdout + r.stderr)
                 self.assert_same_as_reference(copy, bitwise_history=(ranks == 2))
 
-    @unittest.expectedFailure
     def test_energy_ledger_columns_survive_restart(self):
         out = self.interrupted_run("killed-ledger", {"ICEPD_TEST_STALL_AT_STEP": "180"},
                                    "stalled at step 180")
-        r = relib.run(["run", SCENE, "-o", out, "--quiet", "--restart", "latest"], ranks=2)
-        self.assertEqual(r.returncode, 0, r.stdout + r.stderr)
-        self.assert_same_as_reference(out, bitwise_history=True, columns="ledger")
+        # Bonds break before the checkpoint at 150, so dissipated_energy carries real state.
+        with h5py.File(os.path.join(self.ref, "history.h5"), "r") as f:
+            self.assertGreater(f["dissipated_energy"][150], 0.0)
+            self.assertGreater(abs(f["external_work"][150]), 0.0)
+        for ranks in (2, 1, 3):
+            with self.subTest(ranks=ranks):
+                copy = out + f"-np{ranks}"
+                shutil.copytree(out, copy)
+                r = relib.run(["run", SCENE, "-o", copy, "--quiet", "--restart", "latest"],
+                              ranks=ranks)
+                self.assertEqual(r.returncode, 0, r.stdout + r.stderr)
+                self.assert_same_as_reference(copy, bitwise_history=(ranks == 2),
+                                              columns="ledger")
+                with open(os.path.join(copy, "run.json")) as f:
+                    got = json.load(f)
+                with open(os.path.join(self.ref, "run.json")) as f:
+                    ref = json.load(f)
+                # The run's maximum balance error spans both sides of the seam.
+                if ranks == 2:
+                    self.assertEqual(got["energy_balance_error"], ref["energy_balance_error"])
+                else:
+                    np.testing.assert_allclose(got["energy_balance_error"],
+                                               ref["energy_balance_error"], rtol=1e-12, atol=0)
 
     def test_kill_while_writing_checkpoint_keeps_previous(self):
         out = self.interrupted_run("killed-writing", {"ICEPD_TEST_CHECKPOINT_STALL_AT": "150"},
