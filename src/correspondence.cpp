@@ -1,5 +1,7 @@
 #include "icepd/correspondence.hpp"
 
+#include "icepd/rank_values.hpp"
+
 #include <algorithm>
 #include <cmath>
 #include <limits>
@@ -166,6 +168,7 @@ CorrespondenceTerm::CorrespondenceTerm(const Scene& scene, Domain& domain, std::
   stab_scale_.assign(n, 0.0);
   unsupported_.assign(n, 0);
   lost_bond_.assign(n, 0);
+  lost_weight_.assign(n, 0.0);
   lost_rows_.reserve(rows_.size());
   for (std::int32_t i : rows_) compute_shape_tensor(i);
 
@@ -201,6 +204,33 @@ std::string CorrespondenceTerm::describe() const {
   return o.str();
 }
 
+// Dissipation of the bonds point i lost in this evaluation: their share of the point's stored
+// energy W_i V_i (W = 1/2 E:C:E of the pre-break strain) in proportion to w V_n, the weight
+// each bond has in K and F: W_i V_i (sum_lost w V_n) / (sum_intact-before w V_n).
+void CorrespondenceTerm::book_broken_bonds(std::int32_t i) {
+  double kept = 0.0;
+  for (long b = d_.bond_offset[i]; b < d_.bond_offset[i + 1]; ++b)
+    if (d_.bond_intact[b]) kept += weight_[b];
+  const double lost = lost_weight_[i];
+  lost_weight_[i] = 0.0;
+  if (!(lost > 0.0) || unsupported_[i]) return; // an unsupported point stores nothing
+  const double* e = &strain_[6 * static_cast<std::size_t>(i)];
+  const double tr = e[0] + e[1] + e[2];
+  const double ee =
+      e[0] * e[0] + e[1] * e[1] + e[2] * e[2] + 2.0 * (e[3] * e[3] + e[4] * e[4] + e[5] * e[5]);
+  const double stored = (0.5 * lambda_ * tr * tr + mu_ * ee) * d_.volume[i];
+  dissipated_ += stored * lost / (kept + lost);
+}
+
+std::vector<double> CorrespondenceTerm::checkpoint_state() const {
+  return gather_rank_values(d_.comm, {dissipated_});
+}
+
+void CorrespondenceTerm::restore_checkpoint_state(const std::vector<double>& values) {
+  const std::vector<double> mine = scatter_rank_values(d_.comm, values);
+  if (mine.size() == 1) dissipated_ = mine[0];
+}
+
 // K over the intact bonds of i, its inverse, the unsupported flag, and the stabilisation scale.
 void CorrespondenceTerm::compute_shape_tensor(std::int32_t i) {
   double k[9] = {0, 0, 0, 0, 0, 0, 0, 0, 0};
@@ -233,7 +263,9 @@ void CorrespondenceTerm::compute_shape_tensor(std::int32_t i) {
 }
 
 // Pass 1: H = F - I = (sum w eta (x) xi) K^-1, and E, for the given rows. With StretchFailure,
-// bonds over the critical stretch break here (symmetric: both ends see the same |y|).
+// bonds over the critical stretch break here (symmetric: both ends see the same |y|); they still
+// enter this H, so a point that lost bonds keeps its pre-break strain until add_forces books
+// the dissipation and recomputes it without them.
 template <bool StretchFailure>
 void CorrespondenceTerm::deformation_pass(const std::int32_t* rows, std::size_t nrows,
                                           const double* u) {
@@ -260,7 +292,7 @@ void CorrespondenceTerm::deformation_pass(const std::int32_t* rows, std::size_t 
         if ((dist - length[b]) / length[b] > sc) {
           intact[b] = 0;
           lost_bond_[i] = 1;
-          continue;
+          lost_weight_[i] += weight[b];
         }
       }
       const double w = weight[b];
@@ -313,6 +345,7 @@ void CorrespondenceTerm::equivalent_strain_failure() {
       if (eq2 > limit) {
         intact[b] = 0;
         lost_bond_[i] = 1;
+        lost_weight_[i] += weight_[b];
       }
     }
   }
@@ -441,12 +474,14 @@ void CorrespondenceTerm::add_forces(ForceInput& in) {
     deformation_pass<false>(rows_.data(), rows_.size(), in.u);
   if (failure_ == FailureKind::EquivalentStrain) equivalent_strain_failure();
   if (failure_ != FailureKind::None) {
-    // Points that lost bonds this step: new K^-1 (and unsupported test), then F again.
+    // Points that lost bonds this step: book the energy they held (from the pre-break strain),
+    // then new K^-1 (and unsupported test), then F again.
     lost_rows_.clear();
     for (std::int32_t i : rows_)
       if (lost_bond_[i]) {
         lost_bond_[i] = 0;
         lost_rows_.push_back(i);
+        book_broken_bonds(i);
         compute_shape_tensor(i);
       }
     if (!lost_rows_.empty()) deformation_pass<false>(lost_rows_.data(), lost_rows_.size(), in.u);

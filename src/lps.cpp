@@ -1,5 +1,7 @@
 #include "icepd/lps.hpp"
 
+#include "icepd/rank_values.hpp"
+
 #include <algorithm>
 #include <cmath>
 #include <limits>
@@ -45,18 +47,31 @@ void exchange_to_ghosts(Vec ghosted, std::vector<double>& values, long n_owned) 
   check(VecGhostRestoreLocalForm(ghosted, &local), "VecGhostRestoreLocalForm");
 }
 
+// What a bond break costs: the energy the broken bond side held (docs/models.md, LPS).
+struct BreakBook {
+  const double* volume = nullptr;     // per local point
+  const double* shear_coef = nullptr; // per local point: 15 mu / m
+  double k = 0.0;
+  std::vector<long>* broken = nullptr;      // scratch: bonds of the row broken now
+  std::vector<double>* extension = nullptr; // scratch: their extension e
+  double dissipated = 0.0;                  // J, added to
+};
+
 // Pass 1: dilatation of each owned point of the material over its intact bonds, in stored
 // order. Bonds stretched beyond s_c break here, before they carry force; the stretch is
 // computed from the same two positions at both ends, so both copies of a bond break together.
+// A break books the bond's share of W_i V_i in the state just before it (every bond intact at
+// the start of the pass): V_i w V_n [3k/(2m) theta |xi| e + (15mu/(2m)) (e - theta |xi|/3)^2],
+// the terms whose sum over the family is W_i V_i.
 template <bool Failure>
 void dilatation_pass(const std::int32_t* rows, std::size_t nrows, const long* offset,
                      const std::int32_t* neighbor, const double* length, std::uint8_t* intact,
                      const double* weight_volume, const double* inv_m, const double* y, double sc,
-                     double* theta) {
+                     double* theta, [[maybe_unused]] BreakBook& book) {
   for (std::size_t r = 0; r < nrows; ++r) {
     const std::int32_t i = rows[r];
     const double yi0 = y[3 * i], yi1 = y[3 * i + 1], yi2 = y[3 * i + 2];
-    double sum = 0.0;
+    double sum = 0.0, broken_sum = 0.0;
     for (long b = offset[i]; b < offset[i + 1]; ++b) {
       if (!intact[b]) continue;
       const std::int32_t j = neighbor[b];
@@ -66,12 +81,31 @@ void dilatation_pass(const std::int32_t* rows, std::size_t nrows, const long* of
       if constexpr (Failure) {
         if (e > sc * length[b]) {
           intact[b] = 0;
+          broken_sum += weight_volume[b] * length[b] * e;
+          book.broken->push_back(b);
+          book.extension->push_back(e);
           continue;
         }
       }
       sum += weight_volume[b] * length[b] * e;
     }
     theta[i] = 3.0 * inv_m[i] * sum;
+    if constexpr (Failure) {
+      if (book.broken->empty()) continue;
+      // Same (stored) order as the intact sum: the pre-break dilatation of the whole family.
+      const double theta_before = 3.0 * inv_m[i] * (sum + broken_sum);
+      double w = 0.0;
+      for (std::size_t q = 0; q < book.broken->size(); ++q) {
+        const long b = (*book.broken)[q];
+        const double e = (*book.extension)[q];
+        const double ed = e - theta_before / 3.0 * length[b];
+        w += weight_volume[b] * (1.5 * book.k * inv_m[i] * theta_before * length[b] * e +
+                                 0.5 * book.shear_coef[i] * ed * ed);
+      }
+      book.dissipated += w * book.volume[i];
+      book.broken->clear();
+      book.extension->clear();
+    }
   }
 }
 
@@ -194,14 +228,17 @@ void LpsTerm::add_forces(ForceInput& in) {
   for (long c = 0; c < 3 * n_local; ++c) y_[c] = d_.x[c] + in.u[c];
 
   const std::size_t nrows = rows_.size();
+  BreakBook book{d_.volume.data(), shear_coef_.data(),  k_,
+                 &broken_scratch_, &extension_scratch_, 0.0};
   if (failure_)
     dilatation_pass<true>(rows_.data(), nrows, d_.bond_offset.data(), d_.bond_neighbor.data(),
                           d_.bond_length.data(), d_.bond_intact.data(), weight_volume_.data(),
-                          inv_m_.data(), y_.data(), critical_stretch_, theta_.data());
+                          inv_m_.data(), y_.data(), critical_stretch_, theta_.data(), book);
   else
     dilatation_pass<false>(rows_.data(), nrows, d_.bond_offset.data(), d_.bond_neighbor.data(),
                            d_.bond_length.data(), d_.bond_intact.data(), weight_volume_.data(),
-                           inv_m_.data(), y_.data(), critical_stretch_, theta_.data());
+                           inv_m_.data(), y_.data(), critical_stretch_, theta_.data(), book);
+  dissipated_ += book.dissipated;
   exchange_to_ghosts(theta_ghosted_, theta_, d_.n_owned);
   const double c = 3.0 * k_ - 5.0 * mu_;
   for (long p = 0; p < n_local; ++p) dil_coef_[p] = c * theta_[p] * inv_m_[p];
@@ -232,6 +269,15 @@ double LpsTerm::stable_dt() const {
   double global = local;
   MPI_Allreduce(&local, &global, 1, MPI_DOUBLE, MPI_MIN, d_.comm);
   return global;
+}
+
+std::vector<double> LpsTerm::checkpoint_state() const {
+  return gather_rank_values(d_.comm, {dissipated_});
+}
+
+void LpsTerm::restore_checkpoint_state(const std::vector<double>& values) {
+  const std::vector<double> mine = scatter_rank_values(d_.comm, values);
+  if (mine.size() == 1) dissipated_ = mine[0];
 }
 
 double LpsTerm::memory_bytes() const {

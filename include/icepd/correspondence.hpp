@@ -27,6 +27,10 @@ public:
   double memory_bytes() const override;
   bool provides_field(const std::string& name) const override;
   void point_field(const std::string& name, std::vector<double>& owned) const override;
+  // Energy of the bond sides broken by this rank's points (book_broken_bonds, docs/models.md).
+  double dissipated_energy() const override { return dissipated_; }
+  std::vector<double> checkpoint_state() const override; // dissipated_, per rank
+  void restore_checkpoint_state(const std::vector<double>& values) override;
 
   // Points of this material (all ranks) whose shape tensor is singular or badly conditioned
   // (rcond < unsupported_rcond): they carry no stress (F = I, A = 0). Collective.
@@ -42,6 +46,7 @@ public:
 
 private:
   void compute_shape_tensor(std::int32_t i);
+  void book_broken_bonds(std::int32_t i);
   template <bool StretchFailure>
   void deformation_pass(const std::int32_t* rows, std::size_t nrows, const double* u);
   void equivalent_strain_failure();
@@ -70,6 +75,8 @@ private:
   std::vector<double> strain_;     // 6: Green strain
   std::vector<double> stab_scale_; // Silling 2017: G c / mean(w) of the intact family
   std::vector<std::uint8_t> unsupported_, lost_bond_;
+  std::vector<double> lost_weight_; // per owned point: w V_n of the bonds broken this evaluation
+  double dissipated_ = 0.0;         // J, this rank's running sum (energy balance)
   std::vector<std::int32_t> lost_rows_;
 
   Vec block_vec_ = nullptr;  // ghosted, block_size_ per point: A (+ H, stabilisation data)

@@ -22,6 +22,10 @@ public:
   void add_forces(ForceInput& in) override;
   double stable_dt() const override;
   double memory_bytes() const override;
+  // Energy of the bond sides broken by this rank's points (dilatation pass, docs/models.md).
+  double dissipated_energy() const override { return dissipated_; }
+  std::vector<double> checkpoint_state() const override; // dissipated_, per rank
+  void restore_checkpoint_state(const std::vector<double>& values) override;
 
   // Per local point (owned + ghost), from the last add_forces; 0 for points of other materials.
   const std::vector<double>& dilatation() const { return theta_; }
@@ -40,13 +44,16 @@ private:
   std::vector<std::int32_t> rows_; // owned points of this material
   double k_ = 0.0, mu_ = 0.0, density_ = 0.0, critical_stretch_ = 0.0;
   bool failure_ = false;
-  std::vector<double> weight_volume_; // per bond: w(|xi|) V_neighbor
-  std::vector<double> inv_m_;         // per local point: 1 / m (0 for empty families)
-  std::vector<double> shear_coef_;    // per local point: 15 mu / m
-  std::vector<double> dil_coef_;      // per local point: (3k - 5mu) theta / m, this evaluation
-  std::vector<double> theta_;         // per local point
-  std::vector<double> y_;             // 3 per local point: deformed position x + u
-  Vec theta_ghosted_ = nullptr;       // theta exchange (owned -> ghosts)
+  std::vector<double> weight_volume_;     // per bond: w(|xi|) V_neighbor
+  std::vector<double> inv_m_;             // per local point: 1 / m (0 for empty families)
+  std::vector<double> shear_coef_;        // per local point: 15 mu / m
+  std::vector<double> dil_coef_;          // per local point: (3k - 5mu) theta / m, this evaluation
+  std::vector<double> theta_;             // per local point
+  std::vector<double> y_;                 // 3 per local point: deformed position x + u
+  Vec theta_ghosted_ = nullptr;           // theta exchange (owned -> ghosts)
+  double dissipated_ = 0.0;               // J, this rank's running sum (energy balance)
+  std::vector<long> broken_scratch_;      // bonds of one row broken in this pass
+  std::vector<double> extension_scratch_; // their extension e
 };
 
 } // namespace icepd
