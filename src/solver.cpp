@@ -2,6 +2,7 @@
 
 #include "icepd/checkpoint.hpp"
 #include "icepd/contact.hpp"
+#include "icepd/correspondence.hpp"
 #include "icepd/io.hpp"
 #include "icepd/stability.hpp"
 #include "icepd/version.hpp"
@@ -224,8 +225,22 @@ void Solver::choose_dt() {
   }
   const TimeSettings& ts = scene_.time;
   if (ts.dt_auto) {
-    if (!std::isfinite(limit))
-      scene_.fail("time.dt", "expected an explicit dt: no active term sets a stable limit");
+    if (!std::isfinite(limit)) {
+      // The usual cause: a correspondence body with every shape tensor singular (one layer of
+      // points), whose term skips its unsupported points and so sets no limit. Say so.
+      std::string reason = "no active term sets a stable limit";
+      for (const auto& t : terms_)
+        if (const auto* c = dynamic_cast<const CorrespondenceTerm*>(t.get())) {
+          long points_local = static_cast<long>(c->rows().size()), points = 0;
+          MPI_Allreduce(&points_local, &points, 1, MPI_LONG, MPI_SUM, comm_);
+          if (points > 0 && c->unsupported_points() == points)
+            reason = "every one of the " + std::to_string(points) + " points of '" + t->name() +
+                     "' is unsupported (singular shape tensor K: its family is flat, e.g. a "
+                     "plate one layer thick), so that term sets no stable limit and no other "
+                     "term does";
+        }
+      scene_.fail("time.dt", "expected an explicit dt: " + reason);
+    }
     dt_ = ts.safety_factor * limit;
   } else {
     dt_ = ts.dt;
@@ -511,8 +526,9 @@ struct RunMonitor {
   std::unique_ptr<FieldWriter> fields;
   std::unique_ptr<CheckpointSchedule> checkpoints; // after history: holds a pointer to it
   std::vector<long> rigid_bodies;
-  std::vector<double> rigid_centroid;    // 3 per rigid body, reference
-  const ContactTerm* contact = nullptr;  // adds history columns contact_energy, rigid_body_work
+  std::vector<double> rigid_centroid;   // 3 per rigid body, reference
+  const ContactTerm* contact = nullptr; // adds history columns contact_energy, rigid_body_work
+  std::vector<const CorrespondenceTerm*> correspondence; // adds history column unsupported_points
   std::unique_ptr<StabilityGuard> guard; // src/stability.cpp: NaN, step length, runaway energy
   double start_wall = 0.0, last_progress = 0.0;
   long first_step = 0;
@@ -570,6 +586,11 @@ void RunMonitor::sample(long step, double time) {
                                                         contact ? scalars[5] : 0.0, s->terms_);
     s->restore_state();
     scalars.insert(scalars.end(), {b.external_work, b.dissipated, b.error});
+  }
+  if (!correspondence.empty()) { // points with a singular K, after this state's evaluation
+    long unsupported = 0;
+    for (const CorrespondenceTerm* c : correspondence) unsupported += c->unsupported_points();
+    scalars.push_back(static_cast<double>(unsupported));
   }
   std::vector<double> vectors;
   const std::vector<double> force = s->body_forces();
@@ -699,6 +720,10 @@ RunResult Solver::run(const RunOptions& options) {
     // external_work: all prescribed motions (rigid bodies and velocity BCs), docs/stability.md.
     cols.scalars.insert(cols.scalars.end(),
                         {"external_work", "dissipated_energy", "energy_balance_error"});
+    for (const auto& t : terms_)
+      if (const auto* c = dynamic_cast<const CorrespondenceTerm*>(t.get()))
+        mon.correspondence.push_back(c);
+    if (!mon.correspondence.empty()) cols.scalars.push_back("unsupported_points");
     for (long b : mon.rigid_bodies) cols.vectors.push_back("force/" + scene_.bodies[b].name);
     for (long b : mon.rigid_bodies)
       cols.vectors.push_back("pile_position/" + scene_.bodies[b].name);

@@ -33,6 +33,10 @@ class Matrix(unittest.TestCase):
                     self.assertIn("key '", r["reason"])  # names the offending key
                 else:
                     self.assertLessEqual(r["energy_balance_error"], r["bound"])
+                if r["name"].startswith("singular shape tensor"):
+                    # The refusal says why no term sets a limit: all points unsupported.
+                    self.assertIn("unsupported", r["reason"])
+                    self.assertIn("correspondence:ice", r["reason"])
         self.assertEqual(p.returncode, 0, p.stderr)
         names = {r["name"] for r in rows}
         for must in ("E=1e6 Pa", "E=200e9 Pa", "rho=100 kg/m^3", "rho=20000 kg/m^3",
