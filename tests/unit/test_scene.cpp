@@ -408,8 +408,9 @@ TEST(SceneErrors, BadEnum) {
                 "found 'bond'"});
   expect_error(with("axis: z", "axis: w"),
                {"test.yaml:16: key 'bodies.1.shape.axis': expected one of x, y, z, found 'w'"});
-  expect_error(kBase + "partition: graph\n",
-               {"test.yaml:19: key 'partition': expected one of auto, points, cells, found 'graph'"});
+  expect_error(
+      kBase + "partition: graph\n",
+      {"test.yaml:19: key 'partition': expected one of auto, points, cells, found 'graph'"});
 }
 
 TEST(SceneErrors, NonFiniteNumbers) {
