@@ -257,34 +257,6 @@ void throw_if_any(MPI_Comm comm, const std::string& error, bool input_error = fa
   throw std::runtime_error(msg);
 }
 
-// PETSc-ordered owned values (bs per point) -> this rank's natural (scene-id) block.
-std::vector<double> to_natural_block(Domain& d, const double* owned, int bs) {
-  Vec g = d.make_global(bs);
-  PetscScalar* a = nullptr;
-  petsc_check(VecGetArray(g, &a), "VecGetArray");
-  std::copy_n(owned, bs * d.n_owned, a);
-  petsc_check(VecRestoreArray(g, &a), "VecRestoreArray");
-  Vec nat = d.to_natural(g, bs);
-  const PetscScalar* na = nullptr;
-  petsc_check(VecGetArrayRead(nat, &na), "VecGetArrayRead");
-  std::vector<double> out(na, na + bs * d.natural_rows);
-  petsc_check(VecRestoreArrayRead(nat, &na), "VecRestoreArrayRead");
-  VecDestroy(&g);
-  return out;
-}
-
-// Natural block -> PETSc-ordered owned values.
-std::vector<double> from_natural_block(Domain& d, const std::vector<double>& natural, int bs) {
-  Vec g = d.make_global(bs);
-  d.from_natural(natural.data(), bs, g);
-  const PetscScalar* a = nullptr;
-  petsc_check(VecGetArrayRead(g, &a), "VecGetArrayRead");
-  std::vector<double> out(a, a + bs * d.n_owned);
-  petsc_check(VecRestoreArrayRead(g, &a), "VecRestoreArrayRead");
-  VecDestroy(&g);
-  return out;
-}
-
 long max_family(const Domain& d) {
   long local = 0, global = 0;
   for (long i = 0; i < d.n_owned; ++i)
@@ -490,9 +462,9 @@ std::string write_checkpoint(Solver& solver, const std::string& dir, long histor
   const std::string tmp_path = final_path + ".tmp";
 
   // Gather everything in natural order before touching the file.
-  const std::vector<double> u = to_natural_block(d, solver.displacement(), 3);
+  const std::vector<double> u = d.natural_block(solver.displacement(), 3);
   solver.restore_state();
-  const std::vector<double> v = to_natural_block(d, solver.velocity(), 3);
+  const std::vector<double> v = d.natural_block(solver.velocity(), 3);
   solver.restore_state();
   const long fam_max = max_family(d);
   const int words = words_for(fam_max);
@@ -511,11 +483,11 @@ std::string write_checkpoint(Solver& solver, const std::string& dir, long histor
       row[1 + w] = static_cast<double>(bits);
     }
   }
-  const std::vector<double> nat = to_natural_block(d, packed.data(), bs);
+  const std::vector<double> nat = d.natural_block(packed.data(), bs);
   EnergyLedger& ledger = solver.energy_ledger();
   const std::vector<double> ledger_state = ledger.state(); // collective
   const std::vector<double> trapezoid = ledger.trapezoid_nodes();
-  const std::vector<double> trapezoid_nat = to_natural_block(d, trapezoid.data(), 6);
+  const std::vector<double> trapezoid_nat = d.natural_block(trapezoid.data(), 6);
   std::vector<std::int32_t> family(static_cast<std::size_t>(d.natural_rows));
   std::vector<std::uint8_t> intact;
   for (long r = 0; r < d.natural_rows; ++r) {
@@ -725,12 +697,12 @@ CheckpointInfo load_checkpoint(Solver& solver, const std::string& path) {
   throw_if_any(comm, error, input_problem);
 
   // Scatter to the owners and check every family has the size it had when written.
-  const std::vector<double> owned_u = from_natural_block(d, u, 3);
-  const std::vector<double> owned_v = from_natural_block(d, v, 3);
-  const std::vector<double> packed = from_natural_block(d, packed_nat, bs);
+  const std::vector<double> owned_u = d.owned_from_natural(u, 3);
+  const std::vector<double> owned_v = d.owned_from_natural(v, 3);
+  const std::vector<double> packed = d.owned_from_natural(packed_nat, bs);
   // ledger_state was read from the same file by every rank: all take the same branch.
   const std::vector<double> trapezoid =
-      ledger_state.empty() ? std::vector<double>{} : from_natural_block(d, trapezoid_nat, 6);
+      ledger_state.empty() ? std::vector<double>{} : d.owned_from_natural(trapezoid_nat, 6);
   std::string mismatch;
   for (long i = 0; i < d.n_owned && mismatch.empty(); ++i) {
     const long first = d.bond_offset[i], n = d.bond_offset[i + 1] - first;

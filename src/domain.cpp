@@ -200,4 +200,30 @@ void Domain::from_natural(const double* natural_values, int bs, Vec petsc_ordere
         "VecScatterEnd");
 }
 
+std::vector<double> Domain::natural_block(const double* owned, int bs) {
+  Vec g = make_global(bs);
+  PetscScalar* a = nullptr;
+  check(VecGetArray(g, &a), "VecGetArray");
+  std::copy_n(owned, bs * n_owned, a);
+  check(VecRestoreArray(g, &a), "VecRestoreArray");
+  Vec nat = to_natural(g, bs);
+  const PetscScalar* na = nullptr;
+  check(VecGetArrayRead(nat, &na), "VecGetArrayRead");
+  std::vector<double> out(na, na + bs * natural_rows);
+  check(VecRestoreArrayRead(nat, &na), "VecRestoreArrayRead");
+  VecDestroy(&g);
+  return out;
+}
+
+std::vector<double> Domain::owned_from_natural(const std::vector<double>& natural, int bs) {
+  Vec g = make_global(bs);
+  from_natural(natural.data(), bs, g);
+  const PetscScalar* a = nullptr;
+  check(VecGetArrayRead(g, &a), "VecGetArrayRead");
+  std::vector<double> out(a, a + bs * n_owned);
+  check(VecRestoreArrayRead(g, &a), "VecRestoreArrayRead");
+  VecDestroy(&g);
+  return out;
+}
+
 } // namespace icepd

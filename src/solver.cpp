@@ -617,26 +617,16 @@ void RunMonitor::sample(long step, double time) {
 void RunMonitor::snapshot(long step, double time) {
   Domain& d = s->domain();
   std::vector<FieldBlock> blocks;
-  std::vector<std::vector<double>> keep;
+  std::vector<std::vector<double>> natural; // keeps the blocks' data alive until written
+  natural.reserve(s->scene().output.fields.size());
   for (const std::string& name : s->scene().output.fields) {
     if (name == "body") continue; // written once with the positions
     std::vector<double> values;
     s->local_field(name, values);
     const int comps = (name == "displacement" || name == "velocity") ? 3 : 1;
-    Vec g = d.make_global(comps);
-    PetscScalar* a = nullptr;
-    check(VecGetArray(g, &a), "VecGetArray");
-    std::copy(values.begin(), values.end(), a);
-    check(VecRestoreArray(g, &a), "VecRestoreArray");
-    Vec nat = d.to_natural(g, comps);
-    const PetscScalar* na = nullptr;
-    check(VecGetArrayRead(nat, &na), "VecGetArrayRead");
-    keep.emplace_back(na, na + comps * d.natural_rows);
-    check(VecRestoreArrayRead(nat, &na), "VecRestoreArrayRead");
-    VecDestroy(&g);
-    blocks.push_back({name, comps, nullptr});
+    natural.push_back(d.natural_block(values.data(), comps));
+    blocks.push_back({name, comps, natural.back().data()});
   }
-  for (std::size_t k = 0; k < blocks.size(); ++k) blocks[k].data = keep[k].data();
   fields->write_snapshot(step, time, blocks);
 }
 

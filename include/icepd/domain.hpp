@@ -64,6 +64,9 @@ public:
   Vec to_natural(Vec petsc_ordered, int bs);
   // Reverse: natural-ordered values (natural_rows*bs) into a PETSc-ordered Vec.
   void from_natural(const double* natural_values, int bs, Vec petsc_ordered);
+  // Owned values (bs per owned point, local order) -> this rank's natural block, and back.
+  std::vector<double> natural_block(const double* owned, int bs);
+  std::vector<double> owned_from_natural(const std::vector<double>& natural, int bs);
   AO ao = nullptr; // scene id (application) <-> PETSc point index
 
   const std::vector<PetscInt>& ghost_points() const { return ghost_petsc_; }
