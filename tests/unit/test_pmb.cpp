@@ -64,28 +64,25 @@ EnergyResult energy_run(const std::string& integrator, double safety) {
 // oscillates at O(dt) without drift, within 5 % (measured 3.9e-2), drift under 0.2 %; velocity
 // Verlet within 1 % (measured 5.1e-3), drift under 0.05 %. Halving dt must shrink the error by
 // the integrator's order: ~2 for symplectic Euler, ~4 for Verlet (accepted 1.6-2.5, 3-5).
-TEST(PmbEnergy, SymplecticEulerBoundedFirstOrder) {
-  const EnergyResult coarse = energy_run("symplectic_euler", 0.5);
-  const EnergyResult fine = energy_run("symplectic_euler", 0.25);
-  std::printf("symplectic Euler: max |dE|/E0 = %.3e (dt/2: %.3e), drift = %.3e\n", coarse.max_rel,
-              fine.max_rel, coarse.drift_rel);
-  EXPECT_LT(coarse.max_rel, 0.05);
-  EXPECT_LT(coarse.drift_rel, 0.002);
+static void check_energy(const std::string& integrator, double max_rel, double max_drift,
+                         double ratio_lo, double ratio_hi) {
+  const EnergyResult coarse = energy_run(integrator, 0.5);
+  const EnergyResult fine = energy_run(integrator, 0.25);
+  std::printf("%s: max |dE|/E0 = %.3e (dt/2: %.3e), drift = %.3e\n", integrator.c_str(),
+              coarse.max_rel, fine.max_rel, coarse.drift_rel);
+  EXPECT_LT(coarse.max_rel, max_rel);
+  EXPECT_LT(coarse.drift_rel, max_drift);
   const double ratio = coarse.max_rel / fine.max_rel;
-  EXPECT_GT(ratio, 1.6);
-  EXPECT_LT(ratio, 2.5);
+  EXPECT_GT(ratio, ratio_lo);
+  EXPECT_LT(ratio, ratio_hi);
+}
+
+TEST(PmbEnergy, SymplecticEulerBoundedFirstOrder) {
+  check_energy("symplectic_euler", 0.05, 0.002, 1.6, 2.5);
 }
 
 TEST(PmbEnergy, VelocityVerletBoundedSecondOrder) {
-  const EnergyResult coarse = energy_run("velocity_verlet", 0.5);
-  const EnergyResult fine = energy_run("velocity_verlet", 0.25);
-  std::printf("velocity Verlet: max |dE|/E0 = %.3e (dt/2: %.3e), drift = %.3e\n", coarse.max_rel,
-              fine.max_rel, coarse.drift_rel);
-  EXPECT_LT(coarse.max_rel, 0.01);
-  EXPECT_LT(coarse.drift_rel, 0.0005);
-  const double ratio = coarse.max_rel / fine.max_rel;
-  EXPECT_GT(ratio, 3.0);
-  EXPECT_LT(ratio, 5.0);
+  check_energy("velocity_verlet", 0.01, 0.0005, 3.0, 5.0);
 }
 
 namespace {
