@@ -43,6 +43,9 @@ public:
   void cauchy_stress(long i, double sigma[9]) const;    // row-major
   bool unsupported(long i) const { return unsupported_[i] != 0; }
   const std::vector<std::int32_t>& rows() const { return rows_; }
+  // Off: every family gets the full Eq. 9 test. Results must not depend on it (tests).
+  void set_failure_screening(bool on) { screening_ = on; }
+  long screened_families() const { return screened_; } // skipped in the last evaluation (rank)
 
 private:
   void compute_shape_tensor(std::int32_t i);
@@ -50,6 +53,7 @@ private:
   template <bool StretchFailure>
   void deformation_pass(const std::int32_t* rows, std::size_t nrows, const double* u);
   void equivalent_strain_failure();
+  void build_screening_grid();
   template <StabilizationKind Stab> void stress_pass(double* block);
   template <StabilizationKind Stab>
   void force_pass(const double* block, const double* u, double* force);
@@ -78,6 +82,16 @@ private:
   std::vector<double> lost_weight_; // per owned point: w V_n of the bonds broken this evaluation
   double dissipated_ = 0.0;         // J, this rank's running sum (energy balance)
   std::vector<std::int32_t> lost_rows_;
+
+  // Equivalent-strain screening (equivalent_strain_failure): cells of side >= the longest bond
+  // over the local points, so every bond joins the same or adjacent cells; per step an upper
+  // bound of each local point's equivalent strain, its per-cell maximum and that maximum over
+  // the 3x3x3 cells around each cell. Empty cell_of_: screening off (every family tested).
+  std::vector<std::int32_t> cell_of_; // per local point
+  bool screening_ = true;
+  long screened_ = 0;
+  int cells_[3] = {0, 0, 0};
+  std::vector<double> point_bound_, cell_max_, around_max_;
 
   Vec block_vec_ = nullptr;  // ghosted, block_size_ per point: A (+ H, stabilisation data)
   Vec strain_vec_ = nullptr; // ghosted, 6 per point: E (equivalent-strain failure only)

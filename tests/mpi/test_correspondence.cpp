@@ -120,3 +120,33 @@ TEST(CorrespondenceMpi, SameAsOneRankBitwise) {
     EXPECT_LT(total_broken, dist.domain->global_bonds());
   }
 }
+
+// The equivalent-strain screening (families that provably cannot break are skipped) changes
+// nothing: forces and bond states equal those with every family tested, bitwise, over several
+// evaluations of a field that breaks bonds in part of the block; and it does skip families.
+TEST(CorrespondenceMpi, FailureScreeningChangesNothing) {
+  const std::string text =
+      scene_text("{type: equivalent_strain, critical_equivalent_strain: 0.0035}",
+                 "{type: silling2017, coefficient: 0.2}");
+  Distributed screened(MPI_COMM_WORLD, text);
+  Distributed full(MPI_COMM_WORLD, text);
+  full.term->set_failure_screening(false);
+  long mismatches = 0, skipped = 0, broken = 0;
+  for (double amp : {1e-3, 1.5e-3, 2e-3, 2.5e-3}) {
+    const std::vector<double> fs = screened.force(screened.field(amp));
+    const std::vector<double> ff = full.force(full.field(amp));
+    for (std::size_t k = 0; k < fs.size(); ++k) mismatches += fs[k] != ff[k];
+    skipped += screened.term->screened_families();
+    EXPECT_EQ(full.term->screened_families(), 0);
+  }
+  for (long b = 0; b < screened.domain->n_bonds(); ++b) {
+    mismatches += screened.domain->bond_intact[b] != full.domain->bond_intact[b];
+    broken += full.domain->bond_intact[b] == 0;
+  }
+  long total[3] = {mismatches, skipped, broken}, sum[3] = {0, 0, 0};
+  MPI_Allreduce(total, sum, 3, MPI_LONG, MPI_SUM, MPI_COMM_WORLD);
+  EXPECT_EQ(sum[0], 0);
+  EXPECT_GT(sum[1], 0);                               // some families were skipped
+  EXPECT_GT(sum[2], 0);                               // and some bonds broke
+  EXPECT_LT(sum[2], screened.domain->global_bonds()); // but not all
+}
