@@ -4,6 +4,14 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdint>
+#if defined(__AVX512F__) && defined(__AVX512BW__) && defined(__AVX512VL__)
+#include <immintrin.h>
+#define ICEPD_CORR_AVX512 1
+// GCC 12 warns about the deliberately undefined vectors inside its own AVX-512 intrinsics
+// (_mm512_undefined_pd, GCC PR 105593) wherever they are inlined: a false positive.
+#pragma GCC diagnostic ignored "-Wmaybe-uninitialized"
+#endif
 #include <limits>
 #include <numbers>
 #include <sstream>
@@ -130,6 +138,51 @@ const char* stabilization_name(StabilizationKind kind) {
   return "none";
 }
 
+#if defined(ICEPD_CORR_AVX512)
+// Bonds b .. b+7 of a family: live lanes (inside the family) and their neighbour indices (lanes
+// past the end read point 0: a valid address, masked off).
+struct Lanes {
+  __mmask8 live;
+  const std::int32_t* j;
+};
+inline Lanes lanes_of(long b, long end, const std::int32_t* neighbor, std::int32_t* tail) {
+  const long left = end - b;
+  if (left >= 8) return {__mmask8(0xff), neighbor + b};
+  const __mmask8 live = __mmask8((1u << left) - 1u);
+  _mm256_store_si256(reinterpret_cast<__m256i*>(tail),
+                     _mm256_maskz_loadu_epi32(live, neighbor + b));
+  return {live, tail};
+}
+
+inline __mmask8 intact_mask(const std::uint8_t* intact, long b, __mmask8 live) {
+  const __m128i flags = _mm_maskz_loadu_epi8(live, intact + b);
+  return __mmask8(_mm_test_epi8_mask(flags, flags) & live);
+}
+
+// Rows r[0..7] of 8 doubles -> columns c[k] = (r[0][k], ..., r[7][k]) for the k in want.
+template <int Want> inline void transpose8(const __m512d* r, __m512d* c) {
+  const __m512d t0 = _mm512_unpacklo_pd(r[0], r[1]), t1 = _mm512_unpackhi_pd(r[0], r[1]);
+  const __m512d t2 = _mm512_unpacklo_pd(r[2], r[3]), t3 = _mm512_unpackhi_pd(r[2], r[3]);
+  const __m512d t4 = _mm512_unpacklo_pd(r[4], r[5]), t5 = _mm512_unpackhi_pd(r[4], r[5]);
+  const __m512d t6 = _mm512_unpacklo_pd(r[6], r[7]), t7 = _mm512_unpackhi_pd(r[6], r[7]);
+  // t0 = (r0.0 r1.0 r0.2 r1.2 r0.4 r1.4 r0.6 r1.6), t1 the same with .1 .3 .5 .7.
+  const __m512i lo = _mm512_setr_epi64(0, 1, 8, 9, 4, 5, 12, 13),
+                hi = _mm512_setr_epi64(2, 3, 10, 11, 6, 7, 14, 15);
+  // s_even_a = (c0 of r0..r3, c4 of r0..r3), s_even_b = (c2.., c6..), odd: c1/c5, c3/c7.
+  const __m512d a0 = _mm512_permutex2var_pd(t0, lo, t2), b0 = _mm512_permutex2var_pd(t4, lo, t6);
+  const __m512d a2 = _mm512_permutex2var_pd(t0, hi, t2), b2 = _mm512_permutex2var_pd(t4, hi, t6);
+  const __m512d a1 = _mm512_permutex2var_pd(t1, lo, t3), b1 = _mm512_permutex2var_pd(t5, lo, t7);
+  const __m512d a3 = _mm512_permutex2var_pd(t1, hi, t3), b3 = _mm512_permutex2var_pd(t5, hi, t7);
+  if constexpr (Want & 1) c[0] = _mm512_shuffle_f64x2(a0, b0, 0x44);
+  if constexpr (Want & 2) c[1] = _mm512_shuffle_f64x2(a1, b1, 0x44);
+  if constexpr (Want & 4) c[2] = _mm512_shuffle_f64x2(a2, b2, 0x44);
+  if constexpr (Want & 8) c[3] = _mm512_shuffle_f64x2(a3, b3, 0x44);
+  if constexpr (Want & 16) c[4] = _mm512_shuffle_f64x2(a0, b0, 0xee);
+  if constexpr (Want & 32) c[5] = _mm512_shuffle_f64x2(a1, b1, 0xee);
+  if constexpr (Want & 64) c[6] = _mm512_shuffle_f64x2(a2, b2, 0xee);
+  if constexpr (Want & 128) c[7] = _mm512_shuffle_f64x2(a3, b3, 0xee);
+}
+#endif
 } // namespace
 
 CorrespondenceTerm::CorrespondenceTerm(const Scene& scene, Domain& domain, std::size_t material)
@@ -161,6 +214,24 @@ CorrespondenceTerm::CorrespondenceTerm(const Scene& scene, Domain& domain, std::
       omega_[b] = influence(influence_, d_.bond_length[b], delta_);
       weight_[b] = omega_[b] * d_.volume[d_.bond_neighbor[b]];
     }
+  {
+    bool uniform = true;
+    double first = -1.0;
+    for (std::int32_t i : rows_)
+      for (long b = d_.bond_offset[i]; b < d_.bond_offset[i + 1]; ++b) {
+        if (first < 0.0) first = weight_[b];
+        uniform = uniform && weight_[b] == first;
+      }
+    if (uniform && first > 0.0) uniform_weight_ = first;
+  }
+  {
+    const long nl = d_.n_local();
+    xu_storage_.assign(static_cast<std::size_t>(8 * nl + 8), 0.0);
+    const auto misalign = reinterpret_cast<std::uintptr_t>(xu_storage_.data()) % 64;
+    xu_ = xu_storage_.data() + (misalign ? (64 - misalign) / sizeof(double) : 0);
+    for (long k = 0; k < nl; ++k)
+      for (int a = 0; a < 3; ++a) xu_[8 * k + a] = d_.x[3 * k + a];
+  }
   const std::size_t n = static_cast<std::size_t>(d_.n_owned);
   kinv_.assign(9 * n, 0.0);
   grad_.assign(9 * n, 0.0);
@@ -321,6 +392,79 @@ void CorrespondenceTerm::deformation_pass(const std::int32_t* rows, std::size_t 
   const double* x = d_.x.data();
   const double* weight = weight_.data();
   const double sc = critical_stretch_;
+#if defined(ICEPD_CORR_AVX512)
+  // 8 bonds per vector: lane k of point i always takes bonds offset[i] + k, + 8 + k, ..., and the
+  // lanes are summed by the fixed _mm512_reduce_add_pd tree, so each point's sum depends only on
+  // its family (partition-invariant; it differs from the sequential scalar sum in the last
+  // bits). The stretch test is the scalar one; breaks are booked lane by lane in bond order.
+  const auto vector_pass = [&]<bool UniformWeight>() {
+    const double* xu = xu_;
+    const __m512d vsc = _mm512_set1_pd(sc), one = _mm512_set1_pd(1.0), zero = _mm512_setzero_pd();
+    const __m512d uniform_w = _mm512_set1_pd(uniform_weight_);
+    alignas(32) std::int32_t tail[8];
+    for (std::size_t r = 0; r < nrows; ++r) {
+      const std::int32_t i = rows[r];
+      const double* pi = xu + 8 * static_cast<long>(i);
+      const __m512d xi0 = _mm512_set1_pd(pi[0]), xi1 = _mm512_set1_pd(pi[1]),
+                    xi2 = _mm512_set1_pd(pi[2]);
+      const __m512d ui0 = _mm512_set1_pd(pi[4]), ui1 = _mm512_set1_pd(pi[5]),
+                    ui2 = _mm512_set1_pd(pi[6]);
+      __m512d acc[9];
+      for (__m512d& a : acc) a = zero;
+      const long end = offset[i + 1];
+      for (long b = offset[i]; b < end; b += 8) {
+        const Lanes lanes = lanes_of(b, end, neighbor, tail);
+        const __mmask8 m = intact_mask(intact, b, lanes.live);
+        if (!m) continue;
+        __m512d row[8], col[8];
+        for (int k = 0; k < 8; ++k) row[k] = _mm512_load_pd(xu + 8 * static_cast<long>(lanes.j[k]));
+        transpose8<0x77>(row, col);
+        const __m512d s0 = _mm512_sub_pd(col[0], xi0), s1 = _mm512_sub_pd(col[1], xi1),
+                      s2 = _mm512_sub_pd(col[2], xi2);
+        const __m512d e0 = _mm512_sub_pd(col[4], ui0), e1 = _mm512_sub_pd(col[5], ui1),
+                      e2 = _mm512_sub_pd(col[6], ui2);
+        if constexpr (StretchFailure) {
+          const __m512d y0 = _mm512_add_pd(s0, e0), y1 = _mm512_add_pd(s1, e1),
+                        y2 = _mm512_add_pd(s2, e2);
+          const __m512d dist = _mm512_sqrt_pd(
+              _mm512_fmadd_pd(y2, y2, _mm512_fmadd_pd(y1, y1, _mm512_mul_pd(y0, y0))));
+          const __m512d len = _mm512_mask_loadu_pd(one, m, length + b);
+          const __mmask8 broke = _mm512_mask_cmp_pd_mask(
+              m, _mm512_div_pd(_mm512_sub_pd(dist, len), len), vsc, _CMP_GT_OQ);
+          if (broke)
+            for (int k = 0; k < 8; ++k)
+              if (broke >> k & 1) {
+                intact[b + k] = 0;
+                lost_bond_[i] = 1;
+                lost_weight_[i] += weight[b + k];
+              }
+        }
+        const __m512d w = UniformWeight ? uniform_w : _mm512_maskz_loadu_pd(m, weight + b);
+        const __m512d w0 = _mm512_mul_pd(w, e0), w1 = _mm512_mul_pd(w, e1),
+                      w2 = _mm512_mul_pd(w, e2);
+        acc[0] = _mm512_mask3_fmadd_pd(w0, s0, acc[0], m);
+        acc[1] = _mm512_mask3_fmadd_pd(w0, s1, acc[1], m);
+        acc[2] = _mm512_mask3_fmadd_pd(w0, s2, acc[2], m);
+        acc[3] = _mm512_mask3_fmadd_pd(w1, s0, acc[3], m);
+        acc[4] = _mm512_mask3_fmadd_pd(w1, s1, acc[4], m);
+        acc[5] = _mm512_mask3_fmadd_pd(w1, s2, acc[5], m);
+        acc[6] = _mm512_mask3_fmadd_pd(w2, s0, acc[6], m);
+        acc[7] = _mm512_mask3_fmadd_pd(w2, s1, acc[7], m);
+        acc[8] = _mm512_mask3_fmadd_pd(w2, s2, acc[8], m);
+      }
+      double n[9];
+      for (int k = 0; k < 9; ++k) n[k] = _mm512_reduce_add_pd(acc[k]);
+      double* h = &grad_[9 * static_cast<std::size_t>(i)];
+      mat_mul(n, &kinv_[9 * static_cast<std::size_t>(i)], h); // zero for unsupported points
+      green_from_gradient(h, &strain_[6 * static_cast<std::size_t>(i)]);
+    }
+  };
+  if (uniform_weight_ > 0.0)
+    vector_pass.template operator()<true>();
+  else
+    vector_pass.template operator()<false>();
+  return;
+#endif
   for (std::size_t r = 0; r < nrows; ++r) {
     const std::int32_t i = rows[r];
     const double xi0 = x[3 * i], xi1 = x[3 * i + 1], xi2 = x[3 * i + 2];
@@ -498,6 +642,123 @@ void CorrespondenceTerm::force_pass(const double* block, const double* u, double
   const double* weight = weight_.data();
   [[maybe_unused]] const double* length = d_.bond_length.data();
   const long bs = block_size_;
+#if defined(ICEPD_CORR_AVX512)
+  // No stabilisation or Silling 2017: 8 bonds per vector, lanes as in deformation_pass (the
+  // per-point sums differ from the scalar order in the last bits, the same on every partition).
+  // Without stabilisation x_j arrive as 256-bit loads transposed in registers (as in the PMB
+  // kernel) and A_n as 8 unaligned 512-bit rows transposed 8 x 8 plus a gather for A_n[8];
+  // Silling 2017 also needs u_j (the full x/u row, transposed) and the 19-value block rows
+  // (two 8 x 8 transposes and a masked third).
+  if constexpr (Stab == StabilizationKind::None || Stab == StabilizationKind::Silling2017) {
+    constexpr bool Stabilised = Stab == StabilizationKind::Silling2017;
+    const auto vector_pass = [&]<bool UniformWeight>() {
+      const double* xu = xu_;
+      const __m512d zero = _mm512_setzero_pd(), one = _mm512_set1_pd(1.0),
+                    uniform_w = _mm512_set1_pd(uniform_weight_);
+      const __m512i pick_x = _mm512_setr_epi64(0, 4, 1, 5, 8, 12, 9, 13),
+                    pick_z = _mm512_setr_epi64(2, 6, 3, 7, 10, 14, 11, 15);
+      const __m256i nine = _mm256_set1_epi32(9), eight = _mm256_set1_epi32(8);
+      alignas(32) std::int32_t tail[8];
+      for (std::int32_t i : rows_) {
+        const double* ai = block + bs * i;
+        const double* pi = xu + 8 * static_cast<long>(i);
+        const __m512d xi0 = _mm512_set1_pd(pi[0]), xi1 = _mm512_set1_pd(pi[1]),
+                      xi2 = _mm512_set1_pd(pi[2]);
+        __m512d f0 = zero, f1 = zero, f2 = zero;
+        const long end = offset[i + 1];
+        for (long b = offset[i]; b < end; b += 8) {
+          const Lanes lanes = lanes_of(b, end, neighbor, tail);
+          const __mmask8 m = intact_mask(intact, b, lanes.live);
+          if (!m) continue;
+          const std::int32_t* jp = lanes.j;
+          __m512d s0, s1, s2, e0 = zero, e1 = zero, e2 = zero, an[19];
+          if constexpr (Stabilised) {
+            __m512d row[8], col[8];
+            for (int k = 0; k < 8; ++k) row[k] = _mm512_load_pd(xu + 8 * static_cast<long>(jp[k]));
+            transpose8<0x77>(row, col);
+            s0 = _mm512_sub_pd(col[0], xi0);
+            s1 = _mm512_sub_pd(col[1], xi1);
+            s2 = _mm512_sub_pd(col[2], xi2);
+            e0 = _mm512_sub_pd(col[4], _mm512_set1_pd(pi[4]));
+            e1 = _mm512_sub_pd(col[5], _mm512_set1_pd(pi[5]));
+            e2 = _mm512_sub_pd(col[6], _mm512_set1_pd(pi[6]));
+            for (int part = 0; part < 2; ++part) {
+              for (int k = 0; k < 8; ++k) row[k] = _mm512_loadu_pd(block + bs * jp[k] + 8 * part);
+              transpose8<0xff>(row, an + 8 * part);
+            }
+            for (int k = 0; k < 8; ++k) // the block's last 3 values (masked: no read past it)
+              row[k] = _mm512_maskz_loadu_pd(0x07, block + bs * jp[k] + 16);
+            transpose8<0x07>(row, an + 16);
+          } else {
+            const auto pair = [&](int k) {
+              return _mm512_insertf64x4(
+                  _mm512_castpd256_pd512(_mm256_load_pd(xu + 8 * static_cast<long>(jp[k]))),
+                  _mm256_load_pd(xu + 8 * static_cast<long>(jp[k + 1])), 1);
+            };
+            const __m512d p01 = pair(0), p23 = pair(2), p45 = pair(4), p67 = pair(6);
+            const __m512d lo_a = _mm512_unpacklo_pd(p01, p23), hi_a = _mm512_unpackhi_pd(p01, p23);
+            const __m512d lo_b = _mm512_unpacklo_pd(p45, p67), hi_b = _mm512_unpackhi_pd(p45, p67);
+            s0 = _mm512_sub_pd(_mm512_permutex2var_pd(lo_a, pick_x, lo_b), xi0);
+            s1 = _mm512_sub_pd(_mm512_permutex2var_pd(hi_a, pick_x, hi_b), xi1);
+            s2 = _mm512_sub_pd(_mm512_permutex2var_pd(lo_a, pick_z, lo_b), xi2);
+            __m512d row[8];
+            for (int k = 0; k < 8; ++k)
+              row[k] = _mm512_loadu_pd(block + 9 * static_cast<long>(jp[k]));
+            transpose8<0xff>(row, an);
+            const __m256i jv = _mm256_loadu_si256(reinterpret_cast<const __m256i*>(jp));
+            an[8] = _mm512_mask_i32gather_pd(
+                zero, m, _mm256_add_epi32(_mm256_mullo_epi32(jv, nine), eight), block, 8);
+          }
+          __m512d p[9];
+          for (int k = 0; k < 9; ++k) p[k] = _mm512_add_pd(_mm512_set1_pd(ai[k]), an[k]);
+          const __m512d t0 =
+              _mm512_fmadd_pd(p[2], s2, _mm512_fmadd_pd(p[1], s1, _mm512_mul_pd(p[0], s0)));
+          const __m512d t1 =
+              _mm512_fmadd_pd(p[5], s2, _mm512_fmadd_pd(p[4], s1, _mm512_mul_pd(p[3], s0)));
+          const __m512d t2 =
+              _mm512_fmadd_pd(p[8], s2, _mm512_fmadd_pd(p[7], s1, _mm512_mul_pd(p[6], s0)));
+          const __m512d w = UniformWeight ? uniform_w : _mm512_maskz_loadu_pd(m, weight + b);
+          f0 = _mm512_mask3_fmadd_pd(w, t0, f0, m);
+          f1 = _mm512_mask3_fmadd_pd(w, t1, f1, m);
+          f2 = _mm512_mask3_fmadd_pd(w, t2, f2, m);
+          if constexpr (Stabilised) {
+            // z_in = eta - H_i xi, z_ni = -eta + H_n xi; f += w/|xi| (k_i z_in - k_n z_ni).
+            const auto hs = [&](const double* h, __m512d sa, __m512d sb, __m512d sc) {
+              return _mm512_fmadd_pd(_mm512_set1_pd(h[2]), sc,
+                                     _mm512_fmadd_pd(_mm512_set1_pd(h[1]), sb,
+                                                     _mm512_mul_pd(_mm512_set1_pd(h[0]), sa)));
+            };
+            const __m512d* hn = an + 9;
+            const auto hns = [&](int r) {
+              return _mm512_fmadd_pd(
+                  hn[3 * r + 2], s2,
+                  _mm512_fmadd_pd(hn[3 * r + 1], s1, _mm512_mul_pd(hn[3 * r], s0)));
+            };
+            const __m512d zi0 = _mm512_sub_pd(e0, hs(ai + 9, s0, s1, s2));
+            const __m512d zi1 = _mm512_sub_pd(e1, hs(ai + 12, s0, s1, s2));
+            const __m512d zi2 = _mm512_sub_pd(e2, hs(ai + 15, s0, s1, s2));
+            const __m512d zn0 = _mm512_sub_pd(hns(0), e0);
+            const __m512d zn1 = _mm512_sub_pd(hns(1), e1);
+            const __m512d zn2 = _mm512_sub_pd(hns(2), e2);
+            const __m512d ki = _mm512_set1_pd(ai[18]), kn = an[18];
+            const __m512d c = _mm512_div_pd(w, _mm512_mask_loadu_pd(one, m, length + b));
+            f0 = _mm512_mask3_fmadd_pd(c, _mm512_fmsub_pd(ki, zi0, _mm512_mul_pd(kn, zn0)), f0, m);
+            f1 = _mm512_mask3_fmadd_pd(c, _mm512_fmsub_pd(ki, zi1, _mm512_mul_pd(kn, zn1)), f1, m);
+            f2 = _mm512_mask3_fmadd_pd(c, _mm512_fmsub_pd(ki, zi2, _mm512_mul_pd(kn, zn2)), f2, m);
+          }
+        }
+        force[3 * i] += _mm512_reduce_add_pd(f0);
+        force[3 * i + 1] += _mm512_reduce_add_pd(f1);
+        force[3 * i + 2] += _mm512_reduce_add_pd(f2);
+      }
+    };
+    if (uniform_weight_ > 0.0)
+      vector_pass.template operator()<true>();
+    else
+      vector_pass.template operator()<false>();
+    return;
+  }
+#endif
   for (std::int32_t i : rows_) {
     const double* ai = block + bs * i;
     const double xi0 = x[3 * i], xi1 = x[3 * i + 1], xi2 = x[3 * i + 2];
@@ -560,6 +821,8 @@ void CorrespondenceTerm::force_pass(const double* block, const double* u, double
 }
 
 void CorrespondenceTerm::add_forces(ForceInput& in) {
+  for (long k = 0; k < d_.n_local(); ++k) // u beside x for the kernels (ghosts are current)
+    for (int a = 0; a < 3; ++a) xu_[8 * k + 4 + a] = in.u[3 * k + a];
   // Pass 1 (u ghosts are current): deformation of the owned rows; stretch failure inline.
   if (failure_ == FailureKind::CriticalStretch)
     deformation_pass<true>(rows_.data(), rows_.size(), in.u);

@@ -71,6 +71,12 @@ private:
   double stab_coefficient_ = 0.0;
   int block_size_ = 9; // values exchanged per point in pass 2 (A, then stabilisation data)
 
+  // Kernel layout: per local point x, y, z, 0, u_x, u_y, u_z, 0 (64-byte aligned: one cache
+  // line, one 512-bit load per neighbour); x at construction, u at the start of add_forces.
+  std::vector<double> xu_storage_;
+  double* xu_ = nullptr;
+  double uniform_weight_ = 0.0; // > 0: every bond of the rows has this w V_n (no weight stream)
+
   std::vector<double> omega_;  // per bond: influence w(|xi|)
   std::vector<double> weight_; // per bond: w(|xi|) V_n
   // Per owned point (local index).
