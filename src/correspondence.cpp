@@ -646,9 +646,9 @@ void CorrespondenceTerm::force_pass(const double* block, const double* u, double
   // No stabilisation or Silling 2017: 8 bonds per vector, lanes as in deformation_pass (the
   // per-point sums differ from the scalar order in the last bits, the same on every partition).
   // Without stabilisation x_j arrive as 256-bit loads transposed in registers (as in the PMB
-  // kernel) and A_n as 8 unaligned 512-bit rows transposed 8 x 8 plus a gather for A_n[8];
-  // Silling 2017 also needs u_j (the full x/u row, transposed) and the 19-value block rows
-  // (two 8 x 8 transposes and a masked third).
+  // kernel) and A_n as 8 unaligned 512-bit rows transposed 8 x 8, A_n[8] from the rows one
+  // value on (faster than a gather: measured). Silling 2017 also needs u_j (the full x/u row,
+  // transposed) and the 19-value block rows (two 8 x 8 transposes and a masked third).
   if constexpr (Stab == StabilizationKind::None || Stab == StabilizationKind::Silling2017) {
     constexpr bool Stabilised = Stab == StabilizationKind::Silling2017;
     const auto vector_pass = [&]<bool UniformWeight>() {
@@ -657,7 +657,6 @@ void CorrespondenceTerm::force_pass(const double* block, const double* u, double
                     uniform_w = _mm512_set1_pd(uniform_weight_);
       const __m512i pick_x = _mm512_setr_epi64(0, 4, 1, 5, 8, 12, 9, 13),
                     pick_z = _mm512_setr_epi64(2, 6, 3, 7, 10, 14, 11, 15);
-      const __m256i nine = _mm256_set1_epi32(9), eight = _mm256_set1_epi32(8);
       alignas(32) std::int32_t tail[8];
       for (std::int32_t i : rows_) {
         const double* ai = block + bs * i;
@@ -705,9 +704,10 @@ void CorrespondenceTerm::force_pass(const double* block, const double* u, double
             for (int k = 0; k < 8; ++k)
               row[k] = _mm512_loadu_pd(block + 9 * static_cast<long>(jp[k]));
             transpose8<0xff>(row, an);
-            const __m256i jv = _mm256_loadu_si256(reinterpret_cast<const __m256i*>(jp));
-            an[8] = _mm512_mask_i32gather_pd(
-                zero, m, _mm256_add_epi32(_mm256_mullo_epi32(jv, nine), eight), block, 8);
+            // A_n[8]: lane 7 of the rows one value further on (cheaper than a gather here).
+            for (int k = 0; k < 8; ++k)
+              row[k] = _mm512_loadu_pd(block + 9 * static_cast<long>(jp[k]) + 1);
+            transpose8<0x80>(row, an + 1); // its column 7 is an[8]
           }
           __m512d p[9];
           for (int k = 0; k < 9; ++k) p[k] = _mm512_add_pd(_mm512_set1_pd(ai[k]), an[k]);

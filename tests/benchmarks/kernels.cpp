@@ -36,6 +36,10 @@ const char* material_yaml(const std::string& model) {
   if (model == "lps")
     return "{model: lps, density: 900, youngs_modulus: 120e6, poisson_ratio: 0.3, failure: "
            "{type: critical_stretch, critical_stretch: 0.002}}";
+  if (model == "correspondence-silling") // the paper scenes' stabilisation (inputs/paper)
+    return "{model: correspondence, density: 900, youngs_modulus: 120e6, poisson_ratio: 0.3, "
+           "failure: {type: equivalent_strain, critical_equivalent_strain: 0.0325}, "
+           "stabilization: {type: silling2017, coefficient: 0.1}}";
   return "{model: correspondence, density: 900, youngs_modulus: 120e6, poisson_ratio: 0.3, "
          "failure: {type: equivalent_strain, critical_equivalent_strain: 0.0325}}";
 }
@@ -129,6 +133,9 @@ void BM_lps_step(benchmark::State& s) {
 void BM_correspondence_force(benchmark::State& s) {
   term_pass(s, "correspondence", false, "correspondence:", false);
 }
+void BM_correspondence_silling_force(benchmark::State& s) {
+  term_pass(s, "correspondence-silling", false, "correspondence:", false);
+}
 void BM_correspondence_step(benchmark::State& s) {
   whole_rhs(s, "correspondence", false);
 }
@@ -145,6 +152,7 @@ BENCHMARK(BM_pmb_step)->Unit(benchmark::kMillisecond)->MinTime(1.0);
 BENCHMARK(BM_lps_force)->Unit(benchmark::kMillisecond)->MinTime(1.0);
 BENCHMARK(BM_lps_step)->Unit(benchmark::kMillisecond)->MinTime(1.0);
 BENCHMARK(BM_correspondence_force)->Unit(benchmark::kMillisecond)->MinTime(1.0);
+BENCHMARK(BM_correspondence_silling_force)->Unit(benchmark::kMillisecond)->MinTime(1.0);
 BENCHMARK(BM_correspondence_step)->Unit(benchmark::kMillisecond)->MinTime(1.0);
 BENCHMARK(BM_contact_force)->Unit(benchmark::kMillisecond)->MinTime(1.0);
 BENCHMARK(BM_correspondence_contact_step)->Unit(benchmark::kMillisecond)->MinTime(1.0);
