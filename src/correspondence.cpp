@@ -933,7 +933,10 @@ double CorrespondenceTerm::memory_bytes() const {
   const double n = static_cast<double>(d_.n_owned), nl = static_cast<double>(d_.n_local());
   return static_cast<double>(omega_.size() + weight_.size()) * 8.0 + n * (9 + 9 + 6 + 1) * 8.0 +
          n * 2.0 + nl * block_size_ * 8.0 +
-         (failure_ == FailureKind::EquivalentStrain ? nl * 6 * 8.0 : 0.0);
+         (failure_ == FailureKind::EquivalentStrain ? nl * 6 * 8.0 : 0.0) +
+         8.0 * static_cast<double>(xu_storage_.size() + point_bound_.size() + cell_max_.size() +
+                                   around_max_.size()) +
+         4.0 * static_cast<double>(cell_of_.size());
 }
 
 bool CorrespondenceTerm::provides_field(const std::string& name) const {
