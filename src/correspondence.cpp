@@ -168,7 +168,7 @@ CorrespondenceTerm::CorrespondenceTerm(const Scene& scene, Domain& domain, std::
   stab_scale_.assign(n, 0.0);
   unsupported_.assign(n, 0);
   lost_bond_.assign(n, 0);
-  lost_weight_.assign(n, 0.0);
+  retention_.assign(n, 1.0);
   lost_rows_.reserve(rows_.size());
   for (std::int32_t i : rows_) compute_shape_tensor(i);
 
@@ -204,31 +204,127 @@ std::string CorrespondenceTerm::describe() const {
   return o.str();
 }
 
-// Dissipation of the bonds point i lost in this evaluation: their share of the point's stored
-// energy W_i V_i (W = 1/2 E:C:E of the pre-break strain) in proportion to w V_n, the weight
-// each bond has in K and F: W_i V_i (sum_lost w V_n) / (sum_intact-before w V_n).
-void CorrespondenceTerm::book_broken_bonds(std::int32_t i) {
-  double kept = 0.0;
-  for (long b = d_.bond_offset[i]; b < d_.bond_offset[i + 1]; ++b)
-    if (d_.bond_intact[b]) kept += weight_[b];
-  const double lost = lost_weight_[i];
-  lost_weight_[i] = 0.0;
-  if (!(lost > 0.0) || unsupported_[i]) return; // an unsupported point stores nothing
+// Energy the point's own force state stores, before the retention factor: W_i V_i (W = 1/2
+// E:C:E) plus the stabilisation springs of its intact bonds, V_i sum_n 1/2 k_i (w/|xi|) |z_in|^2
+// (Littlewood: the part along the deformed bond; Wan: 1/2 w z.(G C:K^-1).z). Zero if unsupported.
+double CorrespondenceTerm::point_energy(std::int32_t i, const double* u) const {
+  if (unsupported_[i]) return 0.0;
   const double* e = &strain_[6 * static_cast<std::size_t>(i)];
   const double tr = e[0] + e[1] + e[2];
   const double ee =
       e[0] * e[0] + e[1] * e[1] + e[2] * e[2] + 2.0 * (e[3] * e[3] + e[4] * e[4] + e[5] * e[5]);
-  const double stored = (0.5 * lambda_ * tr * tr + mu_ * ee) * d_.volume[i];
-  dissipated_ += stored * lost / (kept + lost);
+  double springs = 0.0;
+  if (stab_ != StabilizationKind::None) {
+    const double* h = &grad_[9 * static_cast<std::size_t>(i)];
+    const double* kinv = &kinv_[9 * static_cast<std::size_t>(i)];
+    const double* x = d_.x.data();
+    const double g = stab_coefficient_, ltr = lambda_ * (kinv[0] + kinv[4] + kinv[8]);
+    const double c[6] = {g * (ltr + 2.0 * mu_ * kinv[0]), g * (ltr + 2.0 * mu_ * kinv[4]),
+                         g * (ltr + 2.0 * mu_ * kinv[8]), g * 2.0 * mu_ * kinv[5],
+                         g * 2.0 * mu_ * kinv[2],         g * 2.0 * mu_ * kinv[1]};
+    for (long b = d_.bond_offset[i]; b < d_.bond_offset[i + 1]; ++b) {
+      if (!d_.bond_intact[b]) continue;
+      const std::int32_t j = d_.bond_neighbor[b];
+      double s[3], z[3];
+      for (int k = 0; k < 3; ++k) s[k] = x[3 * j + k] - x[3 * i + k];
+      for (int k = 0; k < 3; ++k)
+        z[k] = u[3 * j + k] - u[3 * i + k] -
+               (h[3 * k] * s[0] + h[3 * k + 1] * s[1] + h[3 * k + 2] * s[2]);
+      const double w = weight_[b];
+      if (stab_ == StabilizationKind::Silling2017) {
+        springs += 0.5 * stab_scale_[i] * w / d_.bond_length[b] *
+                   (z[0] * z[0] + z[1] * z[1] + z[2] * z[2]);
+      } else if (stab_ == StabilizationKind::Littlewood) {
+        const double y[3] = {s[0] + u[3 * j] - u[3 * i], s[1] + u[3 * j + 1] - u[3 * i + 1],
+                             s[2] + u[3 * j + 2] - u[3 * i + 2]};
+        const double yy = y[0] * y[0] + y[1] * y[1] + y[2] * y[2];
+        const double zy = z[0] * y[0] + z[1] * y[1] + z[2] * y[2];
+        if (yy > 0.0) springs += 0.5 * stab_scale_[i] * w / d_.bond_length[b] * zy * zy / yy;
+      } else if (stab_ == StabilizationKind::Wan2019) {
+        springs += 0.5 * w *
+                   (c[0] * z[0] * z[0] + c[1] * z[1] * z[1] + c[2] * z[2] * z[2] +
+                    2.0 * (c[3] * z[1] * z[2] + c[4] * z[0] * z[2] + c[5] * z[0] * z[1]));
+      }
+    }
+  }
+  return (0.5 * lambda_ * tr * tr + mu_ * ee + springs) * d_.volume[i];
 }
 
+// A point whose retention reached zero: no stress, no stabilisation, for good.
+void CorrespondenceTerm::make_unsupported(std::int32_t i) {
+  const std::size_t k = static_cast<std::size_t>(i);
+  unsupported_[i] = 1;
+  retention_[i] = 0.0;
+  stab_scale_[i] = 0.0;
+  std::fill(&kinv_[9 * k], &kinv_[9 * k] + 9, 0.0);
+  std::fill(&grad_[9 * k], &grad_[9 * k] + 9, 0.0);
+  std::fill(&strain_[6 * k], &strain_[6 * k] + 6, 0.0);
+}
+
+// Points that lost bonds in this evaluation (lost_bond_, the bonds in broken_now_ still marked
+// intact): their stored energy before (pre-break H over every bond intact at the start) and
+// after (new K^-1, H, stabilisation scale without the broken bonds). Removing bonds must only
+// dissipate, so if the point's refitted state would hold more than it held, its retention
+// factor drops to before/after; the difference before - after is booked as dissipated.
+void CorrespondenceTerm::remove_broken_bonds(const double* u) {
+  lost_rows_.clear();
+  stored_before_.clear();
+  for (std::int32_t i : rows_)
+    if (lost_bond_[i]) {
+      lost_bond_[i] = 0;
+      lost_rows_.push_back(i);
+      stored_before_.push_back(retention_[i] * point_energy(i, u));
+    }
+  for (long b : broken_now_) d_.bond_intact[b] = 0;
+  broken_now_.clear();
+  if (lost_rows_.empty()) return;
+  for (std::int32_t i : lost_rows_) compute_shape_tensor(i);
+  deformation_pass<false>(lost_rows_.data(), lost_rows_.size(), u);
+  for (std::size_t r = 0; r < lost_rows_.size(); ++r) {
+    const std::int32_t i = lost_rows_[r];
+    const double before = stored_before_[r];
+    const double after = point_energy(i, u);
+    if (retention_[i] * after > before) {
+      retention_[i] = before / after; // after > 0 here
+      if (!(retention_[i] > 0.0)) make_unsupported(i);
+    }
+    dissipated_ += before - retention_[i] * after;
+  }
+}
+
+// [gather_rank_values block of dissipated_] then the retention of every point in scene-id order
+// (0 for points of other materials), the same on every rank.
 std::vector<double> CorrespondenceTerm::checkpoint_state() const {
-  return gather_rank_values(d_.comm, {dissipated_});
+  std::vector<double> out = gather_rank_values(d_.comm, {dissipated_});
+  const std::size_t n_points = static_cast<std::size_t>(d_.n_global);
+  std::vector<double> mine(n_points, 0.0), all(n_points, 0.0);
+  for (std::int32_t i : rows_) mine[static_cast<std::size_t>(d_.scene_id[i])] = retention_[i];
+  // One owner per point, zeros elsewhere: the sum is the owner's value exactly.
+  MPI_Allreduce(mine.data(), all.data(), static_cast<int>(n_points), MPI_DOUBLE, MPI_SUM, d_.comm);
+  out.insert(out.end(), all.begin(), all.end());
+  return out;
 }
 
 void CorrespondenceTerm::restore_checkpoint_state(const std::vector<double>& values) {
-  const std::vector<double> mine = scatter_rank_values(d_.comm, values);
+  if (values.size() < 2) return;
+  const std::size_t block =
+      2 + static_cast<std::size_t>(values[0]) * static_cast<std::size_t>(values[1]);
+  if (values.size() < block) return;
+  const std::vector<double> rank_block(values.begin(),
+                                       values.begin() + static_cast<std::ptrdiff_t>(block));
+  const std::vector<double> mine = scatter_rank_values(d_.comm, rank_block);
   if (mine.size() == 1) dissipated_ = mine[0];
+  if (values.size() != block + static_cast<std::size_t>(d_.n_global)) return; // older checkpoint
+  for (std::int32_t i : rows_)
+    retention_[i] = values[block + static_cast<std::size_t>(d_.scene_id[i])];
+}
+
+// bond_intact (and the retention) came from a checkpoint: K^-1 and the flags of every point again.
+void CorrespondenceTerm::on_restart(double /*time*/) {
+  for (std::int32_t i : rows_) {
+    compute_shape_tensor(i);
+    if (!(retention_[i] > 0.0)) make_unsupported(i);
+  }
 }
 
 // K over the intact bonds of i, its inverse, the unsupported flag, and the stabilisation scale.
@@ -249,7 +345,7 @@ void CorrespondenceTerm::compute_shape_tensor(std::int32_t i) {
   }
   double* kinv = &kinv_[9 * static_cast<std::size_t>(i)];
   const double rcond = invert(k, kinv);
-  const bool bad = !(rcond >= unsupported_rcond);
+  const bool bad = !(rcond >= unsupported_rcond) || !(retention_[i] > 0.0);
   unsupported_[i] = bad ? 1 : 0;
   if (bad) std::fill(kinv, kinv + 9, 0.0);
   double scale = 0.0;
@@ -263,9 +359,8 @@ void CorrespondenceTerm::compute_shape_tensor(std::int32_t i) {
 }
 
 // Pass 1: H = F - I = (sum w eta (x) xi) K^-1, and E, for the given rows. With StretchFailure,
-// bonds over the critical stretch break here (symmetric: both ends see the same |y|); they still
-// enter this H, so a point that lost bonds keeps its pre-break strain until add_forces books
-// the dissipation and recomputes it without them.
+// bonds over the critical stretch fail here (symmetric: both ends see the same |y|); they stay
+// intact (and in this H) until remove_broken_bonds has the pre-break energy.
 template <bool StretchFailure>
 void CorrespondenceTerm::deformation_pass(const std::int32_t* rows, std::size_t nrows,
                                           const double* u) {
@@ -290,9 +385,8 @@ void CorrespondenceTerm::deformation_pass(const std::int32_t* rows, std::size_t 
         const double y0 = s0 + e0, y1 = s1 + e1, y2 = s2 + e2;
         const double dist = std::sqrt(y0 * y0 + y1 * y1 + y2 * y2);
         if ((dist - length[b]) / length[b] > sc) {
-          intact[b] = 0;
+          broken_now_.push_back(b);
           lost_bond_[i] = 1;
-          lost_weight_[i] += weight[b];
         }
       }
       const double w = weight[b];
@@ -328,7 +422,7 @@ void CorrespondenceTerm::equivalent_strain_failure() {
   check(VecGetArrayRead(local, &strain), "VecGetArrayRead");
   const long* offset = d_.bond_offset.data();
   const std::int32_t* neighbor = d_.bond_neighbor.data();
-  std::uint8_t* intact = d_.bond_intact.data();
+  const std::uint8_t* intact = d_.bond_intact.data();
   const double limit = critical_equivalent_strain_ * critical_equivalent_strain_;
   for (std::int32_t i : rows_) {
     const double* ei = strain + 6 * i;
@@ -342,10 +436,9 @@ void CorrespondenceTerm::equivalent_strain_failure() {
       const double mean = (a0 + a1 + a2) / 3.0;
       const double d0 = a0 - mean, d1 = a1 - mean, d2 = a2 - mean;
       const double eq2 = 1.5 * (d0 * d0 + d1 * d1 + d2 * d2 + 2.0 * (a3 * a3 + a4 * a4 + a5 * a5));
-      if (eq2 > limit) {
-        intact[b] = 0;
+      if (eq2 > limit) { // marked broken in remove_broken_bonds, after the pre-break energy
+        broken_now_.push_back(b);
         lost_bond_[i] = 1;
-        lost_weight_[i] += weight_[b];
       }
     }
   }
@@ -377,13 +470,17 @@ template <StabilizationKind Stab> void CorrespondenceTerm::stress_pass(double* b
     } else {
       mat_mul(f, s, p);
     }
-    mat_mul(p, kinv, out);
+    // The whole force state (stress and stabilisation) scaled by the retention factor.
+    const double keep = retention_[i];
+    double a[9];
+    mat_mul(p, kinv, a);
+    for (int k = 0; k < 9; ++k) out[k] = keep * a[k];
     if constexpr (Stab != StabilizationKind::None) std::copy(h, h + 9, out + 9);
     if constexpr (Stab == StabilizationKind::Littlewood || Stab == StabilizationKind::Silling2017)
-      out[18] = stab_scale_[i];
+      out[18] = keep * stab_scale_[i];
     if constexpr (Stab == StabilizationKind::Wan2019) {
       // G C:K^-1 = G (lambda tr(K^-1) I + 2 mu K^-1), symmetric: xx yy zz yz xz xy.
-      const double g = stab_coefficient_, tr = lambda_ * (kinv[0] + kinv[4] + kinv[8]);
+      const double g = keep * stab_coefficient_, tr = lambda_ * (kinv[0] + kinv[4] + kinv[8]);
       out[18] = g * (tr + 2.0 * mu_ * kinv[0]);
       out[19] = g * (tr + 2.0 * mu_ * kinv[4]);
       out[20] = g * (tr + 2.0 * mu_ * kinv[8]);
@@ -473,19 +570,7 @@ void CorrespondenceTerm::add_forces(ForceInput& in) {
   else
     deformation_pass<false>(rows_.data(), rows_.size(), in.u);
   if (failure_ == FailureKind::EquivalentStrain) equivalent_strain_failure();
-  if (failure_ != FailureKind::None) {
-    // Points that lost bonds this step: book the energy they held (from the pre-break strain),
-    // then new K^-1 (and unsupported test), then F again.
-    lost_rows_.clear();
-    for (std::int32_t i : rows_)
-      if (lost_bond_[i]) {
-        lost_bond_[i] = 0;
-        lost_rows_.push_back(i);
-        book_broken_bonds(i);
-        compute_shape_tensor(i);
-      }
-    if (!lost_rows_.empty()) deformation_pass<false>(lost_rows_.data(), lost_rows_.size(), in.u);
-  }
+  if (failure_ != FailureKind::None) remove_broken_bonds(in.u);
 
   PetscScalar* block = nullptr;
   check(VecGetArray(block_vec_, &block), "VecGetArray");
@@ -506,14 +591,8 @@ void CorrespondenceTerm::add_forces(ForceInput& in) {
   check(VecRestoreArray(block_vec_, &block), "VecRestoreArray");
   check(VecGhostUpdateBegin(block_vec_, INSERT_VALUES, SCATTER_FORWARD), "VecGhostUpdateBegin");
   double energy = 0.0;
-  if (in.want_energy) // W = 1/2 E:C:E per point (overlaps the exchange)
-    for (std::int32_t i : rows_) {
-      const double* e = &strain_[6 * static_cast<std::size_t>(i)];
-      const double tr = e[0] + e[1] + e[2];
-      const double ee =
-          e[0] * e[0] + e[1] * e[1] + e[2] * e[2] + 2.0 * (e[3] * e[3] + e[4] * e[4] + e[5] * e[5]);
-      energy += (0.5 * lambda_ * tr * tr + mu_ * ee) * d_.volume[i];
-    }
+  if (in.want_energy) // retention x (W V + stabilisation springs) per point (overlaps the exchange)
+    for (std::int32_t i : rows_) energy += retention_[i] * point_energy(i, in.u);
   check(VecGhostUpdateEnd(block_vec_, INSERT_VALUES, SCATTER_FORWARD), "VecGhostUpdateEnd");
 
   // Pass 2: force on the owned rows from A (and stabilisation data) of both bond ends.
@@ -600,7 +679,8 @@ void CorrespondenceTerm::cauchy_stress(long i, double sigma[9]) const {
   }
   double s[9];
   hooke(&strain_[6 * static_cast<std::size_t>(i)], lambda_, mu_, s);
-  if (stress_ == StressMeasure::Paper) { // the paper takes C:E as the Cauchy stress
+  for (double& value : s) value *= retention_[i]; // the stress the point carries
+  if (stress_ == StressMeasure::Paper) {          // the paper takes C:E as the Cauchy stress
     std::copy(s, s + 9, sigma);
     return;
   }

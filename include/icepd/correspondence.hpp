@@ -3,8 +3,10 @@
 // C:E (Eq. 8), first Piola-Kirchhoff P (Eq. 5, or St. Venant-Kirchhoff), force state
 // T = w P K^-1 xi (Eq. 6) and the pair sum of Eq. 10. Bond failure by the bond-averaged
 // equivalent strain (Eq. 9) or by critical stretch; optional zero-energy-mode stabilisation
-// (Littlewood / Peridigm hourglass force, Silling 2017, Wan et al. 2019). docs/models.md
-// gives the equations, the rules for unsupported points and the stable time step.
+// (Littlewood / Peridigm hourglass force, Silling 2017, Wan et al. 2019). Removing broken bonds
+// only dissipates: a point whose refitted family would store more energy than before the break
+// keeps a reduced share of its force state (retention). docs/models.md gives the equations, the
+// rules for unsupported points and retention, and the stable time step.
 #pragma once
 
 #include "icepd/forces.hpp"
@@ -27,13 +29,16 @@ public:
   double memory_bytes() const override;
   bool provides_field(const std::string& name) const override;
   void point_field(const std::string& name, std::vector<double>& owned) const override;
-  // Energy of the bond sides broken by this rank's points (book_broken_bonds, docs/models.md).
+  // Energy this rank's points released by losing bonds: sum of (stored before - stored after)
+  // over the evaluations that broke bonds (remove_broken_bonds, docs/models.md).
   double dissipated_energy() const override { return dissipated_; }
-  std::vector<double> checkpoint_state() const override; // dissipated_, per rank
+  std::vector<double> checkpoint_state() const override; // dissipated_ per rank, retention
   void restore_checkpoint_state(const std::vector<double>& values) override;
+  void on_restart(double time) override; // K^-1 over the restored intact bonds
 
   // Points of this material (all ranks) whose shape tensor is singular or badly conditioned
-  // (rcond < unsupported_rcond): they carry no stress (F = I, A = 0). Collective.
+  // (rcond < unsupported_rcond), or whose retention fell to 0: they carry no stress (F = I,
+  // A = 0). Collective.
   long unsupported_points() const;
   static constexpr double unsupported_rcond = 1e-6;
 
@@ -42,11 +47,16 @@ public:
   void green_strain(long i, double E[6]) const;         // xx, yy, zz, yz, xz, xy
   void cauchy_stress(long i, double sigma[9]) const;    // row-major
   bool unsupported(long i) const { return unsupported_[i] != 0; }
+  // Share of its force state (stress and stabilisation) and energy point i still carries: 1
+  // until a bond loss would have raised its stored energy, then stored before / stored after.
+  double retention(long i) const { return retention_[i]; }
   const std::vector<std::int32_t>& rows() const { return rows_; }
 
 private:
   void compute_shape_tensor(std::int32_t i);
-  void book_broken_bonds(std::int32_t i);
+  double point_energy(std::int32_t i, const double* u) const;
+  void make_unsupported(std::int32_t i);
+  void remove_broken_bonds(const double* u);
   template <bool StretchFailure>
   void deformation_pass(const std::int32_t* rows, std::size_t nrows, const double* u);
   void equivalent_strain_failure();
@@ -75,9 +85,11 @@ private:
   std::vector<double> strain_;     // 6: Green strain
   std::vector<double> stab_scale_; // Silling 2017: G c / mean(w) of the intact family
   std::vector<std::uint8_t> unsupported_, lost_bond_;
-  std::vector<double> lost_weight_; // per owned point: w V_n of the bonds broken this evaluation
-  double dissipated_ = 0.0;         // J, this rank's running sum (energy balance)
+  std::vector<double> retention_; // per owned point, in [0, 1]
+  double dissipated_ = 0.0;       // J, this rank's running sum (energy balance)
+  std::vector<long> broken_now_;  // bonds failing in this evaluation, still marked intact
   std::vector<std::int32_t> lost_rows_;
+  std::vector<double> stored_before_; // per lost row: its stored energy before the break
 
   Vec block_vec_ = nullptr;  // ghosted, block_size_ per point: A (+ H, stabilisation data)
   Vec strain_vec_ = nullptr; // ghosted, 6 per point: E (equivalent-strain failure only)

@@ -6,7 +6,8 @@
 - it shows repeated load-unload cycles (the paper's Figs. 5-10 sawtooth),
 - the damage is in front of and around the pile path, not at the fixed edges,
 - the pile-work column equals the energy the ice received before anything breaks,
-- no energy is created (known failure of the correspondence model at fracture, see below)."""
+- through the fracture, pile work = kinetic + strain (incl. stabilisation) + contact energy
+  + dissipated energy (the ledger closes), and no energy is created."""
 
 import unittest
 
@@ -42,12 +43,6 @@ class IceCylinder(unittest.TestCase):
         run_small(out)
         cls.h = icepd_run.history(out)
         cls.fields = icepd_run.last_snapshot(out)
-        # Up to the first broken bonds without the zero-energy-mode stabilisation, whose stored
-        # energy the correspondence term does not report (it would show as a 12 % gap here).
-        plain = cls.tmp.name + "/plain"
-        run_small(plain, extra=["--set", "time.end_time=0.004", "--set",
-                                "materials.ice.stabilization={type: none}"])
-        cls.h_plain = icepd_run.history(plain)
 
     @classmethod
     def tearDownClass(cls):
@@ -125,7 +120,8 @@ class IceCylinder(unittest.TestCase):
     def test_pile_work_matches_energy_before_fracture(self):
         # Until the first bond breaks, everything the pile does goes into the ice: kinetic +
         # strain + contact energy (paper Eq. 17's potential). Checks force and potential agree.
-        h = self.h_plain
+        # The strain energy includes the stabilisation springs' energy.
+        h = self.h
         intact = h["damaged_fraction"] == 0
         work = h["rigid_body_work"][intact]
         stored = (h["kinetic_energy"] + h["strain_energy"] + h["contact_energy"])[intact]
@@ -134,16 +130,27 @@ class IceCylinder(unittest.TestCase):
         rel = np.abs(stored[loaded] - work[loaded]) / work[loaded]
         self.assertLess(rel.max(), 0.03, "energy balance error %.3g" % rel.max())
 
-    # Known failure (reported, correspondence model): at the first fractures a few points gain
-    # more kinetic energy than the pile has delivered (26 J vs 16 J here; 1066 J vs 7 J on the
-    # unstabilised quick scene). Remove the decorator when it is fixed: unittest reports the
-    # unexpected success as a failure.
-    @unittest.expectedFailure
+    def test_energy_balance_through_fracture(self):
+        # Conservation with bond breaking: the pile's work = kinetic + strain + contact energy
+        # + the energy the broken bonds released (dissipated_energy column), at every sample
+        # once the pile has done 5 % of its final work. (Before the correspondence model booked
+        # exactly the energy its points lose at a break, this was off by 3x.)
+        h = self.h
+        work = h["rigid_body_work"]
+        held = h["kinetic_energy"] + h["strain_energy"] + h["contact_energy"]
+        self.assertGreater(h["damaged_fraction"][-1], 0.01)
+        loaded = work > 0.05 * work.max()
+        self.assertGreater(np.count_nonzero(loaded), 100)
+        rel = np.abs(held + h["dissipated_energy"] - work)[loaded] / work[loaded]
+        worst = np.argmax(rel)
+        self.assertLess(rel[worst], 0.05, "energy balance error %.3g at t = %.4g s" %
+                        (rel[worst], h["time"][loaded][worst]))
+
     def test_no_energy_created(self):
         # The pile is the only energy source; bond breaking only dissipates. So at every sample
         # kinetic + contact energy (+ strain energy >= 0) stays below the work the pile has done.
-        # (Strain energy is left out: the correspondence term's value at an evaluation that
-        # breaks bonds can spike for one sample; kinetic energy is what a runaway point shows.)
+        # (Before the fix, points refitted to a nearly flat remainder of their family after a
+        # break gained energy: 26 J of kinetic energy from 16 J of work here.)
         h = self.h
         held = h["kinetic_energy"] + h["contact_energy"]
         work = h["rigid_body_work"]
