@@ -4,7 +4,7 @@
 # point near the clamp has its full family). The whole bar starts at v0 = 0.01 m/s along x; the
 # clamp stops at t = 0. The projection q(t) = sum_i V_i u_x,i sin(pi x_i / (2 L)) over the free
 # points is the fundamental mode, q = a sin(omega_1 t), omega_1 = (pi / (2 L)) sqrt(E / rho)
-# (1-D bar theory; Rayleigh-Love lateral-inertia correction -3e-4 for this w/L). Its first zero
+# (1-D bar theory; Rayleigh-Love lateral-inertia correction -5.1e-4 for this w/L). Its first zero
 # crossing after the start is at t = pi / omega_1 = 2 L / c (1.10 ms).
 # tools/icepd-convergence --reference analytic:bar | analytic:bar-lattice --metric bar_frequency.
 # Every spacing of the ladders (0.01 / 2^k) divides 0.03, 0.2 and 0.04, so the clamp interface
