@@ -1,0 +1,56 @@
+"""Energy conservation through fracture for the correspondence model (docs/models.md,
+"Removing broken bonds"): tests/scenes/verification/correspondence-break.yaml, an ice block
+clamped at x = 0 and thrown at ~6 m/s, 300 steps, 35 % of its bonds broken. Energy
+conservation E(t) + D(t) = E(0) + W(t) (kinetic + strain incl. stabilisation; D the energy the
+broken bonds released; W the work of the clamp) is the independent check. The same run without
+failure sets the time integrator's own error (symplectic Euler at 0.8 x the stable step, the
+clamp's shock in the first steps): fracture may not add to it. Before removing a bond only
+dissipated, this balance was off by 1.89 E(0) on this scene."""
+
+import unittest
+
+import numpy as np
+
+import icepd_run
+
+
+def balance_error(out_dir):
+    h = icepd_run.history(out_dir)
+    energy = h["kinetic_energy"] + h["strain_energy"]
+    error = np.abs(energy + h["dissipated_energy"] - energy[0] - h["external_work"]) / energy[0]
+    return h, error
+
+
+class CorrespondenceEnergyThroughFracture(unittest.TestCase):
+    @classmethod
+    def setUpClass(cls):
+        cls.tmp = icepd_run.tempdir()
+        scene = icepd_run.scene_path("tests", "scenes", "verification", "correspondence-break.yaml")
+        every = ["--set", "output.history_every=1", "--set", "output.fields_every=0"]
+        cls.broken, cls.intact = cls.tmp.name + "/broken", cls.tmp.name + "/intact"
+        icepd_run.run(scene, cls.broken, args=every)
+        icepd_run.run(scene, cls.intact,
+                      args=[*every, "--set", "materials.ice.failure={type: none}"])
+
+    @classmethod
+    def tearDownClass(cls):
+        cls.tmp.cleanup()
+
+    def test_fracture_adds_no_energy_error(self):
+        h, with_failure = balance_error(self.broken)
+        h_intact, without = balance_error(self.intact)
+        self.assertGreater(h["damaged_fraction"][-1], 0.2)  # real fracture, not a few bonds
+        self.assertTrue(np.all(h_intact["damaged_fraction"] == 0))
+        self.assertGreater(np.max(h["dissipated_energy"]), 0.1 * h["kinetic_energy"][0])
+        self.assertLess(without.max(), 0.1)  # the integrator's own error on this scene
+        self.assertLess(with_failure.max(), without.max() + 0.02,
+                        "balance error %.3g with failure, %.3g without" %
+                        (with_failure.max(), without.max()))
+
+    def test_dissipation_never_decreases(self):
+        h, _ = balance_error(self.broken)
+        self.assertTrue(np.all(np.diff(h["dissipated_energy"]) >= 0.0))
+
+
+if __name__ == "__main__":
+    unittest.main()
