@@ -491,7 +491,8 @@ void CorrespondenceTerm::deformation_pass(const std::int32_t* rows, std::size_t 
   // 8 bonds per vector: lane k of point i always takes bonds offset[i] + k, + 8 + k, ..., and the
   // lanes are summed by the fixed _mm512_reduce_add_pd tree, so each point's sum depends only on
   // its family (partition-invariant; it differs from the sequential scalar sum in the last
-  // bits). The stretch test is the scalar one; breaks are booked lane by lane in bond order.
+  // bits). The stretch test is the scalar one; failures are recorded lane by lane in bond order.
+  if (u != xu_source_) fill_kernel_rows(u); // add_forces fills them once per evaluation
   const auto vector_pass = [&]<bool UniformWeight>() {
     const double* xu = xu_;
     const __m512d vsc = _mm512_set1_pd(sc), one = _mm512_set1_pd(1.0), zero = _mm512_setzero_pd();
@@ -528,10 +529,9 @@ void CorrespondenceTerm::deformation_pass(const std::int32_t* rows, std::size_t 
               m, _mm512_div_pd(_mm512_sub_pd(dist, len), len), vsc, _CMP_GT_OQ);
           if (broke)
             for (int k = 0; k < 8; ++k)
-              if (broke >> k & 1) {
-                intact[b + k] = 0;
+              if (broke >> k & 1) { // fails now, removed by remove_broken_bonds
+                broken_now_.push_back(b + k);
                 lost_bond_[i] = 1;
-                lost_weight_[i] += weight[b + k];
               }
         }
         const __m512d w = UniformWeight ? uniform_w : _mm512_maskz_loadu_pd(m, weight + b);
@@ -748,6 +748,7 @@ void CorrespondenceTerm::force_pass(const double* block, const double* u, double
   // transposed) and the 19-value block rows (two 8 x 8 transposes and a masked third).
   if constexpr (Stab == StabilizationKind::None || Stab == StabilizationKind::Silling2017) {
     constexpr bool Stabilised = Stab == StabilizationKind::Silling2017;
+    if (Stabilised && u != xu_source_) fill_kernel_rows(u);
     const auto vector_pass = [&]<bool UniformWeight>() {
       const double* xu = xu_;
       const __m512d zero = _mm512_setzero_pd(), one = _mm512_set1_pd(1.0),
@@ -917,9 +918,15 @@ void CorrespondenceTerm::force_pass(const double* block, const double* u, double
   }
 }
 
+// u beside x in the kernels' rows, for owned and ghost points (ghosts must be current).
+void CorrespondenceTerm::fill_kernel_rows(const double* u) {
+  for (long k = 0; k < d_.n_local(); ++k)
+    for (int a = 0; a < 3; ++a) xu_[8 * k + 4 + a] = u[3 * k + a];
+  xu_source_ = u;
+}
+
 void CorrespondenceTerm::add_forces(ForceInput& in) {
-  for (long k = 0; k < d_.n_local(); ++k) // u beside x for the kernels (ghosts are current)
-    for (int a = 0; a < 3; ++a) xu_[8 * k + 4 + a] = in.u[3 * k + a];
+  fill_kernel_rows(in.u);
   // Pass 1 (u ghosts are current): deformation of the owned rows; stretch failure inline.
   if (failure_ == FailureKind::CriticalStretch)
     deformation_pass<true>(rows_.data(), rows_.size(), in.u);

@@ -85,6 +85,8 @@ private:
   // line, one 512-bit load per neighbour); x at construction, u at the start of add_forces.
   std::vector<double> xu_storage_;
   double* xu_ = nullptr;
+  const double* xu_source_ = nullptr; // the u last copied into xu_
+  void fill_kernel_rows(const double* u);
   double uniform_weight_ = 0.0; // > 0: every bond of the rows has this w V_n (no weight stream)
 
   std::vector<double> omega_;  // per bond: influence w(|xi|)
