@@ -494,6 +494,12 @@ void CorrespondenceTerm::deformation_pass(const std::int32_t* rows, std::size_t 
   // bits). The stretch test is the scalar one; failures are recorded lane by lane in bond order.
   if (u != xu_source_) fill_kernel_rows(u); // add_forces fills them once per evaluation
   const auto vector_pass = [&]<bool UniformWeight>() {
+    // Plain locals: read through the closure, every bond chunk would reload them.
+    const long* const offs = offset;
+    const std::int32_t* const nbr = neighbor;
+    const std::uint8_t* const flags = intact;
+    const double* const wts = weight;
+    [[maybe_unused]] const double* const lens = length;
     const double* xu = xu_;
     const __m512d vsc = _mm512_set1_pd(sc), one = _mm512_set1_pd(1.0), zero = _mm512_setzero_pd();
     const __m512d uniform_w = _mm512_set1_pd(uniform_weight_);
@@ -507,10 +513,10 @@ void CorrespondenceTerm::deformation_pass(const std::int32_t* rows, std::size_t 
                     ui2 = _mm512_set1_pd(pi[6]);
       __m512d acc[9];
       for (__m512d& a : acc) a = zero;
-      const long end = offset[i + 1];
-      for (long b = offset[i]; b < end; b += 8) {
-        const Lanes lanes = lanes_of(b, end, neighbor, tail);
-        const __mmask8 m = intact_mask(intact, b, lanes.live);
+      const long end = offs[i + 1];
+      for (long b = offs[i]; b < end; b += 8) {
+        const Lanes lanes = lanes_of(b, end, nbr, tail);
+        const __mmask8 m = intact_mask(flags, b, lanes.live);
         if (!m) continue;
         __m512d row[8], col[8];
         for (int k = 0; k < 8; ++k) row[k] = _mm512_load_pd(xu + 8 * static_cast<long>(lanes.j[k]));
@@ -524,7 +530,7 @@ void CorrespondenceTerm::deformation_pass(const std::int32_t* rows, std::size_t 
                         y2 = _mm512_add_pd(s2, e2);
           const __m512d dist = _mm512_sqrt_pd(
               _mm512_fmadd_pd(y2, y2, _mm512_fmadd_pd(y1, y1, _mm512_mul_pd(y0, y0))));
-          const __m512d len = _mm512_mask_loadu_pd(one, m, length + b);
+          const __m512d len = _mm512_mask_loadu_pd(one, m, lens + b);
           const __mmask8 broke = _mm512_mask_cmp_pd_mask(
               m, _mm512_div_pd(_mm512_sub_pd(dist, len), len), vsc, _CMP_GT_OQ);
           if (broke)
@@ -534,7 +540,7 @@ void CorrespondenceTerm::deformation_pass(const std::int32_t* rows, std::size_t 
                 lost_bond_[i] = 1;
               }
         }
-        const __m512d w = UniformWeight ? uniform_w : _mm512_maskz_loadu_pd(m, weight + b);
+        const __m512d w = UniformWeight ? uniform_w : _mm512_maskz_loadu_pd(m, wts + b);
         const __m512d w0 = _mm512_mul_pd(w, e0), w1 = _mm512_mul_pd(w, e1),
                       w2 = _mm512_mul_pd(w, e2);
         acc[0] = _mm512_mask3_fmadd_pd(w0, s0, acc[0], m);
@@ -750,6 +756,13 @@ void CorrespondenceTerm::force_pass(const double* block, const double* u, double
     constexpr bool Stabilised = Stab == StabilizationKind::Silling2017;
     if (Stabilised && u != xu_source_) fill_kernel_rows(u);
     const auto vector_pass = [&]<bool UniformWeight>() {
+      // Plain locals: read through the closure, every bond chunk would reload them.
+      const long* const offs = offset;
+      const std::int32_t* const nbr = neighbor;
+      const std::uint8_t* const flags = intact;
+      const double* const wts = weight;
+      [[maybe_unused]] const double* const lens = length;
+      const double* const blk = block;
       const double* xu = xu_;
       const __m512d zero = _mm512_setzero_pd(), one = _mm512_set1_pd(1.0),
                     uniform_w = _mm512_set1_pd(uniform_weight_);
@@ -757,15 +770,15 @@ void CorrespondenceTerm::force_pass(const double* block, const double* u, double
                     pick_z = _mm512_setr_epi64(2, 6, 3, 7, 10, 14, 11, 15);
       alignas(32) std::int32_t tail[8];
       for (std::int32_t i : rows_) {
-        const double* ai = block + bs * i;
+        const double* ai = blk + bs * i;
         const double* pi = xu + 8 * static_cast<long>(i);
         const __m512d xi0 = _mm512_set1_pd(pi[0]), xi1 = _mm512_set1_pd(pi[1]),
                       xi2 = _mm512_set1_pd(pi[2]);
         __m512d f0 = zero, f1 = zero, f2 = zero;
-        const long end = offset[i + 1];
-        for (long b = offset[i]; b < end; b += 8) {
-          const Lanes lanes = lanes_of(b, end, neighbor, tail);
-          const __mmask8 m = intact_mask(intact, b, lanes.live);
+        const long end = offs[i + 1];
+        for (long b = offs[i]; b < end; b += 8) {
+          const Lanes lanes = lanes_of(b, end, nbr, tail);
+          const __mmask8 m = intact_mask(flags, b, lanes.live);
           if (!m) continue;
           const std::int32_t* jp = lanes.j;
           __m512d s0, s1, s2, e0 = zero, e1 = zero, e2 = zero, an[19];
@@ -780,11 +793,11 @@ void CorrespondenceTerm::force_pass(const double* block, const double* u, double
             e1 = _mm512_sub_pd(col[5], _mm512_set1_pd(pi[5]));
             e2 = _mm512_sub_pd(col[6], _mm512_set1_pd(pi[6]));
             for (int part = 0; part < 2; ++part) {
-              for (int k = 0; k < 8; ++k) row[k] = _mm512_loadu_pd(block + bs * jp[k] + 8 * part);
+              for (int k = 0; k < 8; ++k) row[k] = _mm512_loadu_pd(blk + bs * jp[k] + 8 * part);
               transpose8<0xff>(row, an + 8 * part);
             }
             for (int k = 0; k < 8; ++k) // the block's last 3 values (masked: no read past it)
-              row[k] = _mm512_maskz_loadu_pd(0x07, block + bs * jp[k] + 16);
+              row[k] = _mm512_maskz_loadu_pd(0x07, blk + bs * jp[k] + 16);
             transpose8<0x07>(row, an + 16);
           } else {
             const auto pair = [&](int k) {
@@ -800,11 +813,11 @@ void CorrespondenceTerm::force_pass(const double* block, const double* u, double
             s2 = _mm512_sub_pd(_mm512_permutex2var_pd(lo_a, pick_z, lo_b), xi2);
             __m512d row[8];
             for (int k = 0; k < 8; ++k)
-              row[k] = _mm512_loadu_pd(block + 9 * static_cast<long>(jp[k]));
+              row[k] = _mm512_loadu_pd(blk + 9 * static_cast<long>(jp[k]));
             transpose8<0xff>(row, an);
             // A_n[8]: lane 7 of the rows one value further on (cheaper than a gather here).
             for (int k = 0; k < 8; ++k)
-              row[k] = _mm512_loadu_pd(block + 9 * static_cast<long>(jp[k]) + 1);
+              row[k] = _mm512_loadu_pd(blk + 9 * static_cast<long>(jp[k]) + 1);
             transpose8<0x80>(row, an + 1); // its column 7 is an[8]
           }
           __m512d p[9];
@@ -815,7 +828,7 @@ void CorrespondenceTerm::force_pass(const double* block, const double* u, double
               _mm512_fmadd_pd(p[5], s2, _mm512_fmadd_pd(p[4], s1, _mm512_mul_pd(p[3], s0)));
           const __m512d t2 =
               _mm512_fmadd_pd(p[8], s2, _mm512_fmadd_pd(p[7], s1, _mm512_mul_pd(p[6], s0)));
-          const __m512d w = UniformWeight ? uniform_w : _mm512_maskz_loadu_pd(m, weight + b);
+          const __m512d w = UniformWeight ? uniform_w : _mm512_maskz_loadu_pd(m, wts + b);
           f0 = _mm512_mask3_fmadd_pd(w, t0, f0, m);
           f1 = _mm512_mask3_fmadd_pd(w, t1, f1, m);
           f2 = _mm512_mask3_fmadd_pd(w, t2, f2, m);
@@ -839,7 +852,7 @@ void CorrespondenceTerm::force_pass(const double* block, const double* u, double
             const __m512d zn1 = _mm512_sub_pd(hns(1), e1);
             const __m512d zn2 = _mm512_sub_pd(hns(2), e2);
             const __m512d ki = _mm512_set1_pd(ai[18]), kn = an[18];
-            const __m512d c = _mm512_div_pd(w, _mm512_mask_loadu_pd(one, m, length + b));
+            const __m512d c = _mm512_div_pd(w, _mm512_mask_loadu_pd(one, m, lens + b));
             f0 = _mm512_mask3_fmadd_pd(c, _mm512_fmsub_pd(ki, zi0, _mm512_mul_pd(kn, zn0)), f0, m);
             f1 = _mm512_mask3_fmadd_pd(c, _mm512_fmsub_pd(ki, zi1, _mm512_mul_pd(kn, zn1)), f1, m);
             f2 = _mm512_mask3_fmadd_pd(c, _mm512_fmsub_pd(ki, zi2, _mm512_mul_pd(kn, zn2)), f2, m);
