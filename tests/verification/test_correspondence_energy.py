@@ -47,6 +47,23 @@ class CorrespondenceEnergyThroughFracture(unittest.TestCase):
                         "balance error %.3g with failure, %.3g without" %
                         (with_failure.max(), without.max()))
 
+    def test_restart_mid_fracture_is_bitwise(self):
+        # Retention and the broken bonds' K^-1 must survive a checkpoint: stop at step 150 (bonds
+        # breaking), continue to 300 on 3 ranks, compare with the uninterrupted 1-rank run.
+        scene = icepd_run.scene_path("tests", "scenes", "verification", "correspondence-break.yaml")
+        out = self.tmp.name + "/restarted"
+        common = ["--set", "output.fields_every=0", "--set",
+                  "checkpoint={every_steps: 150, keep: 1}"]
+        icepd_run.run(scene, out, ranks=2, args=[*common, "--set", "time.steps=150"])
+        first = icepd_run.history(out)
+        self.assertGreater(first["damaged_fraction"][-1], 0.05)
+        icepd_run.run(scene, out, ranks=3,
+                      args=[*common, "--set", "time.steps=300", "--restart", "latest"])
+        got, ref = icepd_run.last_snapshot(out), icepd_run.last_snapshot(self.broken)
+        self.assertEqual(got["step"], 300)
+        for field in ("displacement", "velocity", "damage"):
+            self.assertTrue(np.array_equal(got[field], ref[field]), field)
+
     def test_dissipation_never_decreases(self):
         h, _ = balance_error(self.broken)
         self.assertTrue(np.all(np.diff(h["dissipated_energy"]) >= 0.0))
