@@ -158,7 +158,7 @@ CorrespondenceTerm::CorrespondenceTerm(const Scene& scene, Domain& domain, std::
   weight_.assign(nb, 0.0);
   for (std::int32_t i : rows_)
     for (long b = d_.bond_offset[i]; b < d_.bond_offset[i + 1]; ++b) {
-      omega_[b] = influence(influence_, d_.bond_length[b], delta_);
+      omega_[b] = influence(influence_, d_.bond_length(b), delta_);
       weight_[b] = omega_[b] * d_.volume[d_.bond_neighbor[b]];
     }
   const std::size_t n = static_cast<std::size_t>(d_.n_owned);
@@ -232,14 +232,14 @@ double CorrespondenceTerm::point_energy(std::int32_t i, const double* u) const {
                (h[3 * k] * s[0] + h[3 * k + 1] * s[1] + h[3 * k + 2] * s[2]);
       const double w = weight_[b];
       if (stab_ == StabilizationKind::Silling2017) {
-        springs += 0.5 * stab_scale_[i] * w / d_.bond_length[b] *
+        springs += 0.5 * stab_scale_[i] * w / d_.bond_length(b) *
                    (z[0] * z[0] + z[1] * z[1] + z[2] * z[2]);
       } else if (stab_ == StabilizationKind::Littlewood) {
         const double y[3] = {s[0] + u[3 * j] - u[3 * i], s[1] + u[3 * j + 1] - u[3 * i + 1],
                              s[2] + u[3 * j + 2] - u[3 * i + 2]};
         const double yy = y[0] * y[0] + y[1] * y[1] + y[2] * y[2];
         const double zy = z[0] * y[0] + z[1] * y[1] + z[2] * y[2];
-        if (yy > 0.0) springs += 0.5 * stab_scale_[i] * w / d_.bond_length[b] * zy * zy / yy;
+        if (yy > 0.0) springs += 0.5 * stab_scale_[i] * w / d_.bond_length(b) * zy * zy / yy;
       } else if (stab_ == StabilizationKind::Wan2019) {
         springs += 0.5 * w *
                    (c[0] * z[0] * z[0] + c[1] * z[1] * z[1] + c[2] * z[2] * z[2] +
@@ -366,7 +366,7 @@ void CorrespondenceTerm::deformation_pass(const std::int32_t* rows, std::size_t 
                                           const double* u) {
   const long* offset = d_.bond_offset.data();
   const std::int32_t* neighbor = d_.bond_neighbor.data();
-  const double* length = d_.bond_length.data();
+  const Domain::BondLengths length = d_.bond_lengths();
   std::uint8_t* intact = d_.bond_intact.data();
   const double* x = d_.x.data();
   const double* weight = weight_.data();
@@ -500,7 +500,7 @@ void CorrespondenceTerm::force_pass(const double* block, const double* u, double
   const std::uint8_t* intact = d_.bond_intact.data();
   const double* x = d_.x.data();
   const double* weight = weight_.data();
-  [[maybe_unused]] const double* length = d_.bond_length.data();
+  [[maybe_unused]] const Domain::BondLengths length = d_.bond_lengths();
   const long bs = block_size_;
   for (std::int32_t i : rows_) {
     const double* ai = block + bs * i;
@@ -637,9 +637,9 @@ double CorrespondenceTerm::stable_dt() const {
                                      2.0 * mu_ * max_symmetric_eigenvalue(kinv));
     for (long b = d_.bond_offset[i]; b < d_.bond_offset[i + 1]; ++b) {
       if (!d_.bond_intact[b]) continue;
-      moment += weight_[b] * d_.bond_length[b];
+      moment += weight_[b] * d_.bond_length(b);
       if (stab_ == StabilizationKind::Littlewood || stab_ == StabilizationKind::Silling2017)
-        spring += 2.0 * stab_scale_[i] * weight_[b] / d_.bond_length[b]; // both ends' springs
+        spring += 2.0 * stab_scale_[i] * weight_[b] / d_.bond_length(b); // both ends' springs
       else if (stab_ == StabilizationKind::Wan2019)
         spring += 2.0 * c1_norm * weight_[b];
     }

@@ -97,16 +97,11 @@ Domain::Domain(MPI_Comm comm_in, const Scene& scene, const PointCloud& cloud,
 
   bond_offset.assign(fam.offsets.begin(), fam.offsets.end());
   bond_neighbor.resize(fam.neighbors.size());
-  bond_length.resize(fam.neighbors.size());
   for (long i = 0; i < n_owned; ++i)
-    for (long b = bond_offset[i]; b < bond_offset[i + 1]; ++b) {
-      const std::int32_t j = local_of[fam.neighbors[b]];
-      bond_neighbor[b] = j;
-      const double d0 = x[3 * j] - x[3 * i], d1 = x[3 * j + 1] - x[3 * i + 1],
-                   d2 = x[3 * j + 2] - x[3 * i + 2];
-      bond_length[b] = std::sqrt(d0 * d0 + d1 * d1 + d2 * d2);
-    }
+    for (long b = bond_offset[i]; b < bond_offset[i + 1]; ++b)
+      bond_neighbor[b] = local_of[fam.neighbors[b]];
   bond_intact.assign(fam.neighbors.size(), 1);
+  build_bond_lengths();
 
   PetscInt nat_rows = PETSC_DECIDE, nat_global = static_cast<PetscInt>(n_global);
   check(PetscSplitOwnership(comm, &nat_rows, &nat_global), "PetscSplitOwnership");
@@ -114,6 +109,52 @@ Domain::Domain(MPI_Comm comm_in, const Scene& scene, const PointCloud& cloud,
   long nat_first = 0;
   MPI_Exscan(&natural_rows, &nat_first, 1, MPI_LONG, MPI_SUM, comm);
   natural_first = rank == 0 ? 0 : nat_first;
+}
+
+double Domain::reference_length(long i, long b) const {
+  const std::int32_t j = bond_neighbor[b];
+  const double d0 = x[3 * j] - x[3 * i], d1 = x[3 * j + 1] - x[3 * i + 1],
+               d2 = x[3 * j + 2] - x[3 * i + 2];
+  // The FMA order GCC gave the original d0*d0 + d1*d1 + d2*d2 (-ffp-contract=fast), spelled
+  // out so the lengths stay bitwise those of earlier versions and of the LPS kernels.
+  return std::sqrt(std::fma(d2, d2, std::fma(d0, d0, d1 * d1)));
+}
+
+void Domain::build_bond_lengths() {
+  // Two passes computing the same lengths (no 8-byte-per-bond transient at set-up): collect the
+  // distinct values, giving up past 256, then index each bond into them.
+  std::vector<double> table;
+  bool classed = true;
+  for (long i = 0; i < n_owned && classed; ++i)
+    for (long b = bond_offset[i]; b < bond_offset[i + 1]; ++b) {
+      const double len = reference_length(i, b);
+      const auto at = std::lower_bound(table.begin(), table.end(), len);
+      if (at != table.end() && *at == len) continue;
+      if (table.size() == 256) {
+        classed = false;
+        break;
+      }
+      table.insert(at, len);
+    }
+  const auto nb = static_cast<std::size_t>(n_bonds());
+  if (!classed) {
+    bond_length_unclassed.resize(nb);
+    for (long i = 0; i < n_owned; ++i)
+      for (long b = bond_offset[i]; b < bond_offset[i + 1]; ++b)
+        bond_length_unclassed[b] = reference_length(i, b);
+    return;
+  }
+  bond_length_class.assign(nb + 8, 0);
+  for (long i = 0; i < n_owned; ++i)
+    for (long b = bond_offset[i]; b < bond_offset[i + 1]; ++b)
+      bond_length_class[b] = static_cast<std::uint8_t>(
+          std::lower_bound(table.begin(), table.end(), reference_length(i, b)) - table.begin());
+  length_table = std::move(table);
+}
+
+double Domain::bytes_per_bond() const {
+  return static_cast<double>(sizeof(std::int32_t) + sizeof(std::uint8_t)) +
+         (bond_length_class.empty() ? static_cast<double>(sizeof(double)) : 1.0);
 }
 
 Domain::~Domain() {

@@ -4,6 +4,13 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdint>
+#if defined(__AVX512F__)
+#include <immintrin.h>
+// GCC 12 warns about the deliberately undefined vectors inside its own AVX-512 intrinsics
+// (_mm512_undefined_pd, GCC PR 105593) wherever they are inlined: a false positive.
+#pragma GCC diagnostic ignored "-Wmaybe-uninitialized"
+#endif
 #include <limits>
 #include <sstream>
 #include <stdexcept>
@@ -47,65 +54,91 @@ void exchange_to_ghosts(Vec ghosted, std::vector<double>& values, long n_owned) 
   check(VecGhostRestoreLocalForm(ghosted, &local), "VecGhostRestoreLocalForm");
 }
 
+// w V_n per bond: from a per-class table through the Domain's 1-byte length class, or per bond.
+struct BondWeights {
+  const std::uint8_t* weight_class = nullptr; // null: per bond
+  const double* table = nullptr;
+  double operator[](long b) const { return weight_class ? table[weight_class[b]] : table[b]; }
+};
+
 // What a bond break costs: the energy the broken bond side held (docs/models.md, LPS).
-struct BreakBook {
+template <class Scratch> struct BreakBook {
   const double* volume = nullptr;     // per local point
   const double* shear_coef = nullptr; // per local point: 15 mu / m
   double k = 0.0;
-  std::vector<long>* broken = nullptr;      // scratch: bonds of the row broken now
-  std::vector<double>* extension = nullptr; // scratch: their extension e
-  double dissipated = 0.0;                  // J, added to
+  Scratch* scratch = nullptr; // per interleaved row: the bonds broken now, e, |xi|, w V_n
+  double dissipated = 0.0;    // J, added to
 };
 
+template <class Scratch> void remember_break(Scratch& s, long b, double e, double len, double wv) {
+  s.bond.push_back(b);
+  s.extension.push_back(e);
+  s.length.push_back(len);
+  s.weight.push_back(wv);
+}
+
+// The dissipation of the bonds of row i that broke in this pass (its scratch): the bond's share
+// of W_i V_i in the state just before the break (every bond intact at the start of the pass),
+// V_i w V_n [3k/(2m) theta |xi| e + (15mu/(2m)) (e - theta |xi|/3)^2], the terms whose sum over
+// the family is W_i V_i. sum: the intact bonds' dilatation sum, broken_sum the broken ones'.
+template <class Scratch>
+[[gnu::noinline]] void book_breaks(std::int32_t i, double sum, double broken_sum,
+                                   const double* inv_m, Scratch& s, BreakBook<Scratch>& book) {
+  // Same (stored) order as the intact sum: the pre-break dilatation of the whole family.
+  const double theta_before = 3.0 * inv_m[i] * (sum + broken_sum);
+  double w = 0.0;
+  for (std::size_t q = 0; q < s.bond.size(); ++q) {
+    const double e = s.extension[q], len = s.length[q];
+    const double ed = e - theta_before / 3.0 * len;
+    w += s.weight[q] *
+         (1.5 * book.k * inv_m[i] * theta_before * len * e + 0.5 * book.shear_coef[i] * ed * ed);
+  }
+  book.dissipated += w * book.volume[i];
+  s.bond.clear();
+  s.extension.clear();
+  s.length.clear();
+  s.weight.clear();
+}
+
+// The FMAs below are written out (std::fma) in the contraction GCC chose for the original
+// scalar source (-ffp-contract=fast, read off its assembly), so the results stay bitwise those
+// of earlier versions whatever the optimiser does to the accessors, and the AVX-512 passes can
+// reproduce them operation by operation.
+//
 // Pass 1: dilatation of each owned point of the material over its intact bonds, in stored
 // order. Bonds stretched beyond s_c break here, before they carry force; the stretch is
 // computed from the same two positions at both ends, so both copies of a bond break together.
-// A break books the bond's share of W_i V_i in the state just before it (every bond intact at
-// the start of the pass): V_i w V_n [3k/(2m) theta |xi| e + (15mu/(2m)) (e - theta |xi|/3)^2],
-// the terms whose sum over the family is W_i V_i.
-template <bool Failure>
+// y: 4 per local point (x, y, z, dil_coef).
+template <bool Failure, class Scratch>
 void dilatation_pass(const std::int32_t* rows, std::size_t nrows, const long* offset,
-                     const std::int32_t* neighbor, const double* length, std::uint8_t* intact,
-                     const double* weight_volume, const double* inv_m, const double* y, double sc,
-                     double* theta, [[maybe_unused]] BreakBook& book) {
+                     const std::int32_t* neighbor, Domain::BondLengths length, std::uint8_t* intact,
+                     BondWeights weight_volume, const double* inv_m, const double* y, double sc,
+                     double* theta, [[maybe_unused]] BreakBook<Scratch>& book) {
   for (std::size_t r = 0; r < nrows; ++r) {
     const std::int32_t i = rows[r];
-    const double yi0 = y[3 * i], yi1 = y[3 * i + 1], yi2 = y[3 * i + 2];
+    const double yi0 = y[4 * i], yi1 = y[4 * i + 1], yi2 = y[4 * i + 2];
     double sum = 0.0, broken_sum = 0.0;
     for (long b = offset[i]; b < offset[i + 1]; ++b) {
       if (!intact[b]) continue;
       const std::int32_t j = neighbor[b];
-      const double d0 = y[3 * j] - yi0, d1 = y[3 * j + 1] - yi1, d2 = y[3 * j + 2] - yi2;
-      const double dist = std::sqrt(d0 * d0 + d1 * d1 + d2 * d2);
-      const double e = dist - length[b];
+      const double d0 = y[4 * j] - yi0, d1 = y[4 * j + 1] - yi1, d2 = y[4 * j + 2] - yi2;
+      const double dist = std::sqrt(std::fma(d2, d2, std::fma(d0, d0, d1 * d1)));
+      const double len = length[b], wv = weight_volume[b];
+      const double e = dist - len;
       if constexpr (Failure) {
-        if (e > sc * length[b]) {
+        if (e > sc * len) {
           intact[b] = 0;
-          broken_sum += weight_volume[b] * length[b] * e;
-          book.broken->push_back(b);
-          book.extension->push_back(e);
+          broken_sum = std::fma(wv * len, e, broken_sum);
+          remember_break(book.scratch[0], b, e, len, wv);
           continue;
         }
       }
-      sum += weight_volume[b] * length[b] * e;
+      sum = std::fma(wv * len, e, sum);
     }
     theta[i] = 3.0 * inv_m[i] * sum;
-    if constexpr (Failure) {
-      if (book.broken->empty()) continue;
-      // Same (stored) order as the intact sum: the pre-break dilatation of the whole family.
-      const double theta_before = 3.0 * inv_m[i] * (sum + broken_sum);
-      double w = 0.0;
-      for (std::size_t q = 0; q < book.broken->size(); ++q) {
-        const long b = (*book.broken)[q];
-        const double e = (*book.extension)[q];
-        const double ed = e - theta_before / 3.0 * length[b];
-        w += weight_volume[b] * (1.5 * book.k * inv_m[i] * theta_before * length[b] * e +
-                                 0.5 * book.shear_coef[i] * ed * ed);
-      }
-      book.dissipated += w * book.volume[i];
-      book.broken->clear();
-      book.extension->clear();
-    }
+    if constexpr (Failure)
+      if (!book.scratch[0].bond.empty())
+        book_breaks(i, sum, broken_sum, inv_m, book.scratch[0], book);
   }
 }
 
@@ -113,30 +146,30 @@ void dilatation_pass(const std::int32_t* rows, std::size_t nrows, const long* of
 // S = 15 mu / m. Energy W_i = k theta^2 / 2 + (S_i / 2) sum w V_n (e - theta |xi| / 3)^2.
 template <bool Energy>
 double force_pass(const std::int32_t* rows, std::size_t nrows, const long* offset,
-                  const std::int32_t* neighbor, const double* length, const std::uint8_t* intact,
-                  const double* weight_volume, const double* dil_coef, const double* shear_coef,
-                  const double* theta, const double* y, const double* volume, double k,
-                  double* force) {
+                  const std::int32_t* neighbor, Domain::BondLengths length,
+                  const std::uint8_t* intact, BondWeights weight_volume, const double* dil_coef,
+                  const double* shear_coef, const double* theta, const double* y,
+                  const double* volume, double k, double* force) {
   double energy = 0.0;
   for (std::size_t r = 0; r < nrows; ++r) {
     const std::int32_t i = rows[r];
-    const double yi0 = y[3 * i], yi1 = y[3 * i + 1], yi2 = y[3 * i + 2];
+    const double yi0 = y[4 * i], yi1 = y[4 * i + 1], yi2 = y[4 * i + 2];
     const double di = dil_coef[i], si = shear_coef[i], third_theta = theta[i] / 3.0;
     double f0 = 0.0, f1 = 0.0, f2 = 0.0, w = 0.0;
     for (long b = offset[i]; b < offset[i + 1]; ++b) {
       if (!intact[b]) continue;
       const std::int32_t j = neighbor[b];
-      const double d0 = y[3 * j] - yi0, d1 = y[3 * j + 1] - yi1, d2 = y[3 * j + 2] - yi2;
-      const double dist = std::sqrt(d0 * d0 + d1 * d1 + d2 * d2);
-      const double e = dist - length[b];
-      const double t =
-          weight_volume[b] * ((di + dil_coef[j]) * length[b] + (si + shear_coef[j]) * e) / dist;
-      f0 += t * d0;
-      f1 += t * d1;
-      f2 += t * d2;
+      const double d0 = y[4 * j] - yi0, d1 = y[4 * j + 1] - yi1, d2 = y[4 * j + 2] - yi2;
+      const double dist = std::sqrt(std::fma(d2, d2, std::fma(d0, d0, d1 * d1)));
+      const double len = length[b], wv = weight_volume[b];
+      const double e = dist - len;
+      const double t = std::fma(len, di + dil_coef[j], (si + shear_coef[j]) * e) * wv / dist;
+      f0 = std::fma(t, d0, f0);
+      f1 = std::fma(t, d1, f1);
+      f2 = std::fma(t, d2, f2);
       if constexpr (Energy) {
-        const double ed = e - third_theta * length[b];
-        w += weight_volume[b] * ed * ed;
+        const double ed = std::fma(-third_theta, len, e);
+        w = std::fma(wv * ed, ed, w);
       }
     }
     force[3 * i] += f0;
@@ -147,9 +180,217 @@ double force_pass(const std::int32_t* rows, std::size_t nrows, const long* offse
   return energy;
 }
 
+#if defined(__AVX512F__) && defined(__AVX512BW__) && defined(__AVX512VL__)
+// The two passes with 8 bonds per AVX-512 vector, for classed lengths and uniform volume
+// (lattices): y_j as 8 aligned 256-bit loads transposed in registers (PMB's layout, with D_j in
+// the 4th slot), |xi| and w V_n from per-class tables. Every per-bond operation is the scalar
+// passes' own, in their FMA contraction (GCC, -ffp-contract=fast): |y|^2 = fma(d2, d2,
+// fma(d0, d0, d1 d1)), the dilatation term fma(w V |xi|, e, sum), the force factor
+// (fma(|xi|, D_i + D_n, (S_i + S_n) e) w V) / |y| and f += t d. The sums themselves stay scalar
+// and in bond order (8 lanes stored, then added one by one; a masked lane adds an exact zero),
+// so the result is bitwise that of the scalar passes, and so partition-invariant.
+struct LaneBonds {
+  __mmask8 live, intact;
+  __m512d d0, d1, d2, dj, len;
+  __m256i cls;
+};
+
+inline LaneBonds load_bonds(long b, long end, const std::int32_t* neighbor,
+                            const std::uint8_t* intact, const std::uint8_t* length_class,
+                            const double* length_table, const double* y, __m512d yi0, __m512d yi1,
+                            __m512d yi2) {
+  const __m512i pick_x = _mm512_setr_epi64(0, 4, 1, 5, 8, 12, 9, 13),
+                pick_z = _mm512_setr_epi64(2, 6, 3, 7, 10, 14, 11, 15);
+  LaneBonds l;
+  const long left = end - b;
+  l.live = left >= 8 ? __mmask8(0xff) : __mmask8((1u << left) - 1u);
+  const __m128i flags = _mm_maskz_loadu_epi8(l.live, intact + b);
+  l.intact = __mmask8(_mm_test_epi8_mask(flags, flags) & l.live);
+  // Lanes past the family end read point 0: a valid address, masked.
+  alignas(32) std::int32_t tail[8];
+  const std::int32_t* jp = neighbor + b;
+  if (left < 8) {
+    _mm256_store_si256(reinterpret_cast<__m256i*>(tail),
+                       _mm256_maskz_loadu_epi32(l.live, neighbor + b));
+    jp = tail;
+  }
+  const auto pair = [&](int k) {
+    return _mm512_insertf64x4(_mm512_castpd256_pd512(_mm256_load_pd(y + 4 * jp[k])),
+                              _mm256_load_pd(y + 4 * jp[k + 1]), 1);
+  };
+  const __m512d p01 = pair(0), p23 = pair(2), p45 = pair(4), p67 = pair(6);
+  // lo = [x0 x2 z0 z2 x1 x3 z1 z3] (and 4..7), hi = the same with y and the 4th slot.
+  const __m512d lo_a = _mm512_unpacklo_pd(p01, p23), hi_a = _mm512_unpackhi_pd(p01, p23);
+  const __m512d lo_b = _mm512_unpacklo_pd(p45, p67), hi_b = _mm512_unpackhi_pd(p45, p67);
+  l.d0 = _mm512_sub_pd(_mm512_permutex2var_pd(lo_a, pick_x, lo_b), yi0);
+  l.d1 = _mm512_sub_pd(_mm512_permutex2var_pd(hi_a, pick_x, hi_b), yi1);
+  l.d2 = _mm512_sub_pd(_mm512_permutex2var_pd(lo_a, pick_z, lo_b), yi2);
+  l.dj = _mm512_permutex2var_pd(hi_a, pick_z, hi_b);
+  // The class array is padded: 8 bytes are always readable.
+  l.cls = _mm256_cvtepu8_epi32(_mm_loadl_epi64(reinterpret_cast<const __m128i*>(length_class + b)));
+  l.len = _mm512_i32gather_pd(l.cls, length_table, 8);
+  return l;
+}
+
+inline __m512d bond_distance(const LaneBonds& l) {
+  return _mm512_sqrt_pd(
+      _mm512_fmadd_pd(l.d2, l.d2, _mm512_fmadd_pd(l.d0, l.d0, _mm512_mul_pd(l.d1, l.d1))));
+}
+
+// One block of up to 8 bonds of a row in the dilatation pass: sum (and broken_sum) in bond
+// order.
+template <bool Failure, class Scratch>
+[[gnu::always_inline]] inline void
+dilatation_block(long b, long end, const std::int32_t* neighbor, const std::uint8_t* length_class,
+                 const double* length_table, std::uint8_t* intact,
+                 const double* weight_volume_class, const double* weight_length_class,
+                 const double* y, __m512d yi0, __m512d yi1, __m512d yi2, __m512d vsc, double& sum,
+                 [[maybe_unused]] double& broken_sum, [[maybe_unused]] Scratch& scratch) {
+  const LaneBonds l =
+      load_bonds(b, end, neighbor, intact, length_class, length_table, y, yi0, yi1, yi2);
+  __mmask8 m = l.intact;
+  if (!m) return;
+  const __m512d e = _mm512_sub_pd(bond_distance(l), l.len);
+  alignas(64) double e_lane[8], wl_lane[8];
+  if constexpr (Failure) {
+    const __mmask8 broke = _mm512_mask_cmp_pd_mask(m, e, _mm512_mul_pd(vsc, l.len), _CMP_GT_OQ);
+    if (broke) {
+      // Rare: book the breaks lane by lane, in bond order, and take them out of the sum.
+      alignas(64) double len_lane[8];
+      alignas(32) std::int32_t cls_lane[8];
+      _mm512_store_pd(e_lane, e);
+      _mm512_store_pd(len_lane, l.len);
+      _mm256_store_si256(reinterpret_cast<__m256i*>(cls_lane), l.cls);
+      for (int k = 0; k < 8; ++k) {
+        if (!(broke >> k & 1)) continue;
+        const double wv = weight_volume_class[cls_lane[k]], len = len_lane[k], ek = e_lane[k];
+        intact[b + k] = 0;
+        broken_sum = std::fma(wv * len, ek, broken_sum);
+        remember_break(scratch, b + k, ek, len, wv);
+      }
+      m = __mmask8(m & ~broke);
+    }
+  }
+  _mm512_store_pd(e_lane, _mm512_maskz_mov_pd(m, e));
+  _mm512_store_pd(wl_lane, _mm512_i32gather_pd(l.cls, weight_length_class, 8));
+  for (int k = 0; k < 8; ++k) sum = std::fma(wl_lane[k], e_lane[k], sum);
+}
+
+// Rows one at a time. Alternating the blocks of two rows (independent sum chains) was measured
+// slower (docs/performance.md).
+template <bool Failure, class Scratch>
+void dilatation_pass_avx512(const std::int32_t* rows, std::size_t nrows, const long* offset,
+                            const std::int32_t* neighbor, const std::uint8_t* length_class,
+                            const double* length_table, std::uint8_t* intact,
+                            const double* weight_volume_class, const double* weight_length_class,
+                            const double* inv_m, const double* y, double sc, double* theta,
+                            BreakBook<Scratch>& book) {
+  const __m512d vsc = _mm512_set1_pd(sc);
+  const auto bcast = [&](std::int32_t i, int a) { return _mm512_set1_pd(y[4 * i + a]); };
+  const auto finish = [&](std::int32_t i, double sum, double broken_sum, Scratch& scratch) {
+    theta[i] = 3.0 * inv_m[i] * sum;
+    if constexpr (Failure)
+      if (!scratch.bond.empty()) book_breaks(i, sum, broken_sum, inv_m, scratch, book);
+  };
+  for (std::size_t r = 0; r < nrows; ++r) {
+    const std::int32_t ia = rows[r];
+    const __m512d a0 = bcast(ia, 0), a1 = bcast(ia, 1), a2 = bcast(ia, 2);
+    double sum_a = 0.0, broken_a = 0.0;
+    const long ea = offset[ia + 1];
+    for (long ba = offset[ia]; ba < ea; ba += 8)
+      dilatation_block<Failure>(ba, ea, neighbor, length_class, length_table, intact,
+                                weight_volume_class, weight_length_class, y, a0, a1, a2, vsc, sum_a,
+                                broken_a, book.scratch[0]);
+    finish(ia, sum_a, broken_a, book.scratch[0]);
+  }
+}
+
+// Per-row constants and running sums of the force pass.
+struct ForceRow {
+  __m512d yi0, yi1, yi2, di, si;
+  double f0 = 0.0, f1 = 0.0, f2 = 0.0;
+};
+
+[[gnu::always_inline]] inline void
+force_block(long b, long end, const std::int32_t* neighbor, const std::uint8_t* length_class,
+            const double* length_table, const std::uint8_t* intact,
+            const double* weight_volume_class, const double* shear_coef, const double* y,
+            ForceRow& row) {
+  const LaneBonds l = load_bonds(b, end, neighbor, intact, length_class, length_table, y, row.yi0,
+                                 row.yi1, row.yi2);
+  const __mmask8 m = l.intact;
+  if (!m) return;
+  const __m512d dist = bond_distance(l);
+  const __m512d e = _mm512_sub_pd(dist, l.len);
+  const __m256i jv = _mm256_maskz_loadu_epi32(l.live, neighbor + b);
+  const __m512d sj = _mm512_mask_i32gather_pd(_mm512_setzero_pd(), m, jv, shear_coef, 8);
+  const __m512d wv = _mm512_i32gather_pd(l.cls, weight_volume_class, 8);
+  const __m512d num = _mm512_fmadd_pd(l.len, _mm512_add_pd(row.di, l.dj),
+                                      _mm512_mul_pd(_mm512_add_pd(row.si, sj), e));
+  const __m512d t = _mm512_maskz_div_pd(m, _mm512_mul_pd(num, wv), dist);
+  alignas(64) double t_lane[8], d0_lane[8], d1_lane[8], d2_lane[8];
+  _mm512_store_pd(t_lane, t);
+  _mm512_store_pd(d0_lane, _mm512_maskz_mov_pd(m, l.d0));
+  _mm512_store_pd(d1_lane, _mm512_maskz_mov_pd(m, l.d1));
+  _mm512_store_pd(d2_lane, _mm512_maskz_mov_pd(m, l.d2));
+  double f0 = row.f0, f1 = row.f1, f2 = row.f2;
+  for (int k = 0; k < 8; ++k) {
+    f0 = std::fma(t_lane[k], d0_lane[k], f0);
+    f1 = std::fma(t_lane[k], d1_lane[k], f1);
+    f2 = std::fma(t_lane[k], d2_lane[k], f2);
+  }
+  row.f0 = f0;
+  row.f1 = f1;
+  row.f2 = f2;
+}
+
+// Force pass without energy (the energy steps use the scalar pass). S_n is gathered; D_n comes
+// with y_n (4th slot).
+void force_pass_avx512(const std::int32_t* rows, std::size_t nrows, const long* offset,
+                       const std::int32_t* neighbor, const std::uint8_t* length_class,
+                       const double* length_table, const std::uint8_t* intact,
+                       const double* weight_volume_class, const double* shear_coef, const double* y,
+                       double* force) {
+  const auto start = [&](std::int32_t i) {
+    ForceRow row;
+    row.yi0 = _mm512_set1_pd(y[4 * i]);
+    row.yi1 = _mm512_set1_pd(y[4 * i + 1]);
+    row.yi2 = _mm512_set1_pd(y[4 * i + 2]);
+    row.di = _mm512_set1_pd(y[4 * i + 3]);
+    row.si = _mm512_set1_pd(shear_coef[i]);
+    return row;
+  };
+  const auto finish = [&](std::int32_t i, const ForceRow& row) {
+    force[3 * i] += row.f0;
+    force[3 * i + 1] += row.f1;
+    force[3 * i + 2] += row.f2;
+  };
+  for (std::size_t r = 0; r < nrows; ++r) {
+    const std::int32_t ia = rows[r];
+    ForceRow a = start(ia);
+    const long ea = offset[ia + 1];
+    for (long ba = offset[ia]; ba < ea; ba += 8)
+      force_block(ba, ea, neighbor, length_class, length_table, intact, weight_volume_class,
+                  shear_coef, y, a);
+    finish(ia, a);
+  }
+}
+#endif
+
 } // namespace
 
-LpsTerm::LpsTerm(const Scene& scene, Domain& domain, std::size_t material)
+namespace {
+
+BondWeights bond_weights(const Domain& d, const std::vector<double>& per_class,
+                         const std::vector<double>& per_bond) {
+  return per_class.empty() ? BondWeights{nullptr, per_bond.data()}
+                           : BondWeights{d.bond_length_class.data(), per_class.data()};
+}
+
+} // namespace
+
+LpsTerm::LpsTerm(const Scene& scene, Domain& domain, std::size_t material,
+                 [[maybe_unused]] bool allow_vector_kernel)
     : d_(domain), material_name_(scene.materials[material].name),
       rows_(owned_points_of_material(scene, domain, material)) {
   const Material& mat = scene.materials[material];
@@ -163,21 +404,47 @@ LpsTerm::LpsTerm(const Scene& scene, Domain& domain, std::size_t material)
 
   const long n_local = d_.n_local();
   const auto nl = static_cast<std::size_t>(n_local);
-  weight_volume_.assign(static_cast<std::size_t>(d_.n_bonds()), 0.0);
   inv_m_.assign(nl, 0.0);
   shear_coef_.assign(nl, 0.0);
   dil_coef_.assign(nl, 0.0);
   theta_.assign(nl, 0.0);
-  y_.assign(3 * nl, 0.0);
+  // 4 per point plus room to start at a 64-byte boundary.
+  y_storage_.assign(4 * nl + 8, 0.0);
+  const auto misalign = reinterpret_cast<std::uintptr_t>(y_storage_.data()) % 64;
+  y_ = y_storage_.data() + (misalign ? (64 - misalign) / sizeof(double) : 0);
+  break_scratch_.resize(1);
+
+  // w V_n depends on |xi| only when all volumes are equal (lattices): then one value per length
+  // class, the same double the per-bond product gives.
+  const auto& vol = d_.volume;
+  const bool uniform_volume =
+      !vol.empty() && std::all_of(vol.begin(), vol.end(), [&](double v) { return v == vol[0]; });
+  if (d_.bond_lengths_classed() && uniform_volume) {
+    for (double len : d_.length_table) {
+      weight_volume_class_.push_back(influence(influence_, len, horizon) * vol[0]);
+      weight_length_class_.push_back(weight_volume_class_.back() * len);
+    }
+    if (weight_volume_class_.empty()) weight_volume_class_.push_back(0.0); // no bonds here
+  } else {
+    weight_volume_.assign(static_cast<std::size_t>(d_.n_bonds()), 0.0);
+  }
+#if defined(__AVX512F__) && defined(__AVX512BW__) && defined(__AVX512VL__)
+  vector_kernel_ = allow_vector_kernel && !weight_volume_class_.empty() && !d_.length_table.empty();
+#endif
 
   // Weighted volume in the reference configuration over the whole initial family. It is not
   // updated when bonds break (as in LAMMPS peri/lps); theta then sums the intact bonds only.
   for (std::int32_t i : rows_) {
     double m = 0.0;
     for (long b = d_.bond_offset[i]; b < d_.bond_offset[i + 1]; ++b) {
-      const double len = d_.bond_length[b];
-      weight_volume_[b] = influence(influence_, len, horizon) * d_.volume[d_.bond_neighbor[b]];
-      m += weight_volume_[b] * len * len;
+      const double len = d_.bond_length(b);
+      double wv = 0.0;
+      if (weight_volume_class_.empty())
+        wv = weight_volume_[b] =
+            influence(influence_, len, horizon) * d_.volume[d_.bond_neighbor[b]];
+      else
+        wv = weight_volume_class_[d_.bond_length_class[b]];
+      m += wv * len * len;
     }
     inv_m_[i] = m > 0.0 ? 1.0 / m : 0.0;
   }
@@ -208,48 +475,80 @@ std::vector<double> LpsTerm::weighted_volume() const {
 
 void LpsTerm::energy_density(std::vector<double>& owned) const {
   owned.assign(static_cast<std::size_t>(d_.n_owned), 0.0);
+  const BondWeights weight_volume = bond_weights(d_, weight_volume_class_, weight_volume_);
   for (std::int32_t i : rows_) {
-    const double* yi = &y_[3 * i];
+    const double* yi = &y_[4 * i];
     double w = 0.0;
     for (long b = d_.bond_offset[i]; b < d_.bond_offset[i + 1]; ++b) {
       if (!d_.bond_intact[b]) continue;
-      const double* yj = &y_[3 * d_.bond_neighbor[b]];
+      const double* yj = &y_[4 * d_.bond_neighbor[b]];
       const double d0 = yj[0] - yi[0], d1 = yj[1] - yi[1], d2 = yj[2] - yi[2];
-      const double e = std::sqrt(d0 * d0 + d1 * d1 + d2 * d2) - d_.bond_length[b];
-      const double ed = e - theta_[i] / 3.0 * d_.bond_length[b];
-      w += weight_volume_[b] * ed * ed;
+      const double len = d_.bond_length(b);
+      const double e = std::sqrt(d0 * d0 + d1 * d1 + d2 * d2) - len;
+      const double ed = e - theta_[i] / 3.0 * len;
+      w += weight_volume[b] * ed * ed;
     }
     owned[i] = 0.5 * k_ * theta_[i] * theta_[i] + 0.5 * shear_coef_[i] * w;
   }
 }
 
 void LpsTerm::add_forces(ForceInput& in) {
+  // Current positions once per pass, 4 per point (the 4th slot takes D after the theta exchange).
   const long n_local = d_.n_local();
-  for (long c = 0; c < 3 * n_local; ++c) y_[c] = d_.x[c] + in.u[c];
+  const double* x = d_.x.data();
+  double* y = y_;
+  for (long k = 0; k < n_local; ++k) {
+    y[4 * k] = x[3 * k] + in.u[3 * k];
+    y[4 * k + 1] = x[3 * k + 1] + in.u[3 * k + 1];
+    y[4 * k + 2] = x[3 * k + 2] + in.u[3 * k + 2];
+  }
 
   const std::size_t nrows = rows_.size();
-  BreakBook book{d_.volume.data(), shear_coef_.data(),  k_,
-                 &broken_scratch_, &extension_scratch_, 0.0};
+  BreakBook<BreakScratch> book{d_.volume.data(), shear_coef_.data(), k_, break_scratch_.data(),
+                               0.0};
+  const BondWeights weight_volume = bond_weights(d_, weight_volume_class_, weight_volume_);
+  const auto dilatation = [&]<bool F>() {
+#if defined(__AVX512F__) && defined(__AVX512BW__) && defined(__AVX512VL__)
+    if (vector_kernel_) {
+      dilatation_pass_avx512<F>(rows_.data(), nrows, d_.bond_offset.data(), d_.bond_neighbor.data(),
+                                d_.bond_length_class.data(), d_.length_table.data(),
+                                d_.bond_intact.data(), weight_volume_class_.data(),
+                                weight_length_class_.data(), inv_m_.data(), y, critical_stretch_,
+                                theta_.data(), book);
+      return;
+    }
+#endif
+    dilatation_pass<F>(rows_.data(), nrows, d_.bond_offset.data(), d_.bond_neighbor.data(),
+                       d_.bond_lengths(), d_.bond_intact.data(), weight_volume, inv_m_.data(), y,
+                       critical_stretch_, theta_.data(), book);
+  };
   if (failure_)
-    dilatation_pass<true>(rows_.data(), nrows, d_.bond_offset.data(), d_.bond_neighbor.data(),
-                          d_.bond_length.data(), d_.bond_intact.data(), weight_volume_.data(),
-                          inv_m_.data(), y_.data(), critical_stretch_, theta_.data(), book);
+    dilatation.template operator()<true>();
   else
-    dilatation_pass<false>(rows_.data(), nrows, d_.bond_offset.data(), d_.bond_neighbor.data(),
-                           d_.bond_length.data(), d_.bond_intact.data(), weight_volume_.data(),
-                           inv_m_.data(), y_.data(), critical_stretch_, theta_.data(), book);
+    dilatation.template operator()<false>();
   dissipated_ += book.dissipated;
   exchange_to_ghosts(theta_ghosted_, theta_, d_.n_owned);
   const double c = 3.0 * k_ - 5.0 * mu_;
-  for (long p = 0; p < n_local; ++p) dil_coef_[p] = c * theta_[p] * inv_m_[p];
+  for (long p = 0; p < n_local; ++p) y[4 * p + 3] = dil_coef_[p] = c * theta_[p] * inv_m_[p];
 
   const auto run = [&]<bool E>() {
     return force_pass<E>(rows_.data(), nrows, d_.bond_offset.data(), d_.bond_neighbor.data(),
-                         d_.bond_length.data(), d_.bond_intact.data(), weight_volume_.data(),
-                         dil_coef_.data(), shear_coef_.data(), theta_.data(), y_.data(),
-                         d_.volume.data(), k_, in.force);
+                         d_.bond_lengths(), d_.bond_intact.data(), weight_volume, dil_coef_.data(),
+                         shear_coef_.data(), theta_.data(), y, d_.volume.data(), k_, in.force);
   };
-  in.energy += in.want_energy ? run.template operator()<true>() : run.template operator()<false>();
+  if (in.want_energy) {
+    in.energy += run.template operator()<true>();
+    return;
+  }
+#if defined(__AVX512F__) && defined(__AVX512BW__) && defined(__AVX512VL__)
+  if (vector_kernel_) {
+    force_pass_avx512(rows_.data(), nrows, d_.bond_offset.data(), d_.bond_neighbor.data(),
+                      d_.bond_length_class.data(), d_.length_table.data(), d_.bond_intact.data(),
+                      weight_volume_class_.data(), shear_coef_.data(), y, in.force);
+    return;
+  }
+#endif
+  in.energy += run.template operator()<false>();
 }
 
 double LpsTerm::stable_dt() const {
@@ -259,11 +558,12 @@ double LpsTerm::stable_dt() const {
   // (Cauchy-Schwarz) gives W_i <= (beta_i / 2) sum w e^2 V, a bond-based energy whose Gershgorin
   // bound caps the largest eigenvalue of the linearised LPS operator.
   const double beta_coef = std::max(9.0 * k_, 15.0 * mu_);
+  const BondWeights weight_volume = bond_weights(d_, weight_volume_class_, weight_volume_);
   double local = std::numeric_limits<double>::infinity();
   for (std::int32_t i : rows_) {
     double sum = 0.0;
     for (long b = d_.bond_offset[i]; b < d_.bond_offset[i + 1]; ++b)
-      sum += weight_volume_[b] * beta_coef * (inv_m_[i] + inv_m_[d_.bond_neighbor[b]]);
+      sum += weight_volume[b] * beta_coef * (inv_m_[i] + inv_m_[d_.bond_neighbor[b]]);
     if (sum > 0.0) local = std::min(local, std::sqrt(2.0 * density_ / sum));
   }
   double global = local;
@@ -281,8 +581,10 @@ void LpsTerm::restore_checkpoint_state(const std::vector<double>& values) {
 }
 
 double LpsTerm::memory_bytes() const {
-  return 8.0 * static_cast<double>(weight_volume_.size() + inv_m_.size() + shear_coef_.size() +
-                                   dil_coef_.size() + theta_.size() + y_.size());
+  return 8.0 *
+         static_cast<double>(weight_volume_.size() + weight_volume_class_.size() +
+                             weight_length_class_.size() + inv_m_.size() + shear_coef_.size() +
+                             dil_coef_.size() + theta_.size() + y_storage_.size());
 }
 
 } // namespace icepd

@@ -40,7 +40,6 @@ PmbTerm::PmbTerm(const Scene& scene, Domain& domain, std::size_t material)
   y_.assign(static_cast<std::size_t>(4 * d_.n_local() + 4), 0.0);
   const auto misalign = reinterpret_cast<std::uintptr_t>(y_.data()) % 32;
   y4_ = y_.data() + (misalign ? (32 - misalign) / sizeof(double) : 0);
-  build_length_classes();
   // Lattice scenes give every point the same volume: then V_j needs no gather.
   const auto& vol = d_.volume;
   if (!vol.empty() && std::all_of(vol.begin(), vol.end(), [&](double v) { return v == vol[0]; }))
@@ -60,7 +59,7 @@ namespace {
 // (x, y, z, 0: the layout the vector kernel loads one point at a time).
 template <bool Failure, bool Energy>
 double pmb_pass(const std::int32_t* rows, std::size_t nrows, const long* offset,
-                const std::int32_t* neighbor, const double* length, std::uint8_t* intact,
+                const std::int32_t* neighbor, Domain::BondLengths length, std::uint8_t* intact,
                 const double* y, const double* volume, double c, double sc, double* force,
                 double& dissipated) {
   double energy = 0.0;
@@ -73,13 +72,14 @@ double pmb_pass(const std::int32_t* rows, std::size_t nrows, const long* offset,
       const std::int32_t j = neighbor[b];
       const double e0 = y[4 * j] - yi0, e1 = y[4 * j + 1] - yi1, e2 = y[4 * j + 2] - yi2;
       const double dist = std::sqrt(e0 * e0 + e1 * e1 + e2 * e2);
-      const double s = (dist - length[b]) / length[b];
+      const double len = length[b];
+      const double s = (dist - len) / len;
       if constexpr (Failure) {
         if (s > sc) {
           intact[b] = 0;
           // Stored energy of this bond side at the break, 1/4 c s^2 |xi| V_j V_i: the balance's
           // dissipation (the other end's owner books the other half).
-          dissipated += 0.25 * c * s * s * length[b] * volume[j] * volume[i];
+          dissipated += 0.25 * c * s * s * len * volume[j] * volume[i];
           continue;
         }
       }
@@ -87,7 +87,7 @@ double pmb_pass(const std::int32_t* rows, std::size_t nrows, const long* offset,
       f0 += t * e0;
       f1 += t * e1;
       f2 += t * e2;
-      if constexpr (Energy) w += 0.25 * c * s * s * length[b] * volume[j];
+      if constexpr (Energy) w += 0.25 * c * s * s * len * volume[j];
     }
     force[3 * i] += f0;
     force[3 * i + 1] += f1;
@@ -106,8 +106,8 @@ double pmb_pass(const std::int32_t* rows, std::size_t nrows, const long* offset,
 // path. UniformVolume: every V_j equals `volume[0]` (lattice scenes), no gather for it.
 // y_j arrive as 8 aligned 256-bit loads (x, y, z, 0) transposed in registers: cheaper than
 // three 8-lane hardware gathers on AMD Zen (measured, docs/performance.md).
-// Classed: |xi| comes from a table of the term's distinct bond lengths through a 1-byte class
-// per bond (the same doubles as Domain::bond_length): 1 byte instead of 8 streamed per bond.
+// Classed: |xi| comes from Domain::length_table through the 1-byte Domain::bond_length_class:
+// 1 byte instead of 8 streamed per bond. Otherwise `length` is the per-bond array.
 template <bool Failure, bool Energy, bool UniformVolume, bool Classed>
 double pmb_pass_avx512(const std::int32_t* rows, std::size_t nrows, const long* offset,
                        const std::int32_t* neighbor, const double* length,
@@ -174,7 +174,8 @@ double pmb_pass_avx512(const std::int32_t* rows, std::size_t nrows, const long* 
             intact[bk] = 0;
             // Stored energy of this bond side at the break, 1/4 c s^2 |xi| V_j V_i: the
             // balance's dissipation (the other end's owner books the other half).
-            dissipated += 0.25 * c * sk * sk * length[bk] * volume[neighbor[bk]] * volume[i];
+            const double len_k = Classed ? length_table[length_class[bk]] : length[bk];
+            dissipated += 0.25 * c * sk * sk * len_k * volume[neighbor[bk]] * volume[i];
           }
           m = __mmask8(m & ~broke);
         }
@@ -221,10 +222,10 @@ void PmbTerm::add_forces(ForceInput& in) {
     const auto vec = [&]<bool U, bool C>() {
       return pmb_pass_avx512<F, E, U, C>(
           rows_.data(), rows_.size(), d_.bond_offset.data(), d_.bond_neighbor.data(),
-          d_.bond_length.data(), length_class_.data(), length_table_.data(), d_.bond_intact.data(),
-          y, d_.volume.data(), c_, critical_stretch_, in.force, dissipated_);
+          d_.bond_length_unclassed.data(), d_.bond_length_class.data(), d_.length_table.data(),
+          d_.bond_intact.data(), y, d_.volume.data(), c_, critical_stretch_, in.force, dissipated_);
     };
-    const bool classed = !length_table_.empty();
+    const bool classed = d_.bond_lengths_classed();
     if (uniform_volume_ > 0.0)
       return classed ? vec.template operator()<true, true>()
                      : vec.template operator()<true, false>();
@@ -232,7 +233,7 @@ void PmbTerm::add_forces(ForceInput& in) {
                    : vec.template operator()<false, false>();
 #else
     return pmb_pass<F, E>(rows_.data(), rows_.size(), d_.bond_offset.data(),
-                          d_.bond_neighbor.data(), d_.bond_length.data(), d_.bond_intact.data(), y,
+                          d_.bond_neighbor.data(), d_.bond_lengths(), d_.bond_intact.data(), y,
                           d_.volume.data(), c_, critical_stretch_, in.force, dissipated_);
 #endif
   };
@@ -246,26 +247,8 @@ void PmbTerm::add_forces(ForceInput& in) {
   in.energy += e;
 }
 
-void PmbTerm::build_length_classes() {
-  // A lattice has few distinct |xi| (175 on the benchmark plate, rounding included): index them.
-  std::vector<double> table;
-  for (std::int32_t i : rows_)
-    for (long b = d_.bond_offset[i]; b < d_.bond_offset[i + 1]; ++b)
-      table.push_back(d_.bond_length[b]);
-  std::sort(table.begin(), table.end());
-  table.erase(std::unique(table.begin(), table.end()), table.end());
-  if (table.size() > 256) return; // not a lattice: stream bond_length
-  length_class_.assign(static_cast<std::size_t>(d_.n_bonds()) + 8, 0);
-  for (std::int32_t i : rows_)
-    for (long b = d_.bond_offset[i]; b < d_.bond_offset[i + 1]; ++b)
-      length_class_[b] = static_cast<std::uint8_t>(
-          std::lower_bound(table.begin(), table.end(), d_.bond_length[b]) - table.begin());
-  length_table_ = std::move(table);
-}
-
 double PmbTerm::memory_bytes() const {
-  return 8.0 * static_cast<double>(y_.size() + length_table_.size()) +
-         static_cast<double>(length_class_.size()) + 4.0 * static_cast<double>(rows_.size());
+  return 8.0 * static_cast<double>(y_.size()) + 4.0 * static_cast<double>(rows_.size());
 }
 
 double PmbTerm::stable_dt() const {
@@ -274,7 +257,7 @@ double PmbTerm::stable_dt() const {
   for (std::int32_t i : rows_) {
     double sum = 0.0;
     for (long b = d_.bond_offset[i]; b < d_.bond_offset[i + 1]; ++b)
-      sum += d_.volume[d_.bond_neighbor[b]] * c_ / d_.bond_length[b];
+      sum += d_.volume[d_.bond_neighbor[b]] * c_ / d_.bond_length(b);
     if (sum > 0.0) local = std::min(local, std::sqrt(2.0 * density_ / sum));
   }
   double global = local;

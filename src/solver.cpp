@@ -899,7 +899,7 @@ void Solver::report(std::ostream& out) const {
       << "\n";
   // Memory: per point state (x, u, v, force, ghosted u) and per bond (neighbour, length, flag).
   const double per_point = 8.0 * (3 + 6 + 3 + 3) + 8 + 4 + 8;
-  const double per_bond = 4 + 8 + 1;
+  const double per_bond = domain_->bytes_per_bond(); // this rank's (classed lengths: 6)
   double term_mem = 0.0;
   for (const auto& t : terms_) term_mem += t->memory_bytes();
   const double mem = per_point * static_cast<double>(cloud_.size) +

@@ -45,9 +45,34 @@ public:
   // Bonds of owned points.
   std::vector<long> bond_offset;           // n_owned + 1
   std::vector<std::int32_t> bond_neighbor; // local index of the other end
-  std::vector<double> bond_length;         // |xi| (m)
   std::vector<std::uint8_t> bond_intact;   // 1 = intact, 0 = broken (irreversible)
   long n_bonds() const { return static_cast<long>(bond_neighbor.size()); }
+
+  // Bond length |xi| (m), stored compactly: a lattice has few distinct |xi| (175 on the
+  // benchmark plate, rounding variants included), so each bond keeps a 1-byte class into
+  // length_table, which holds the exact doubles sqrt(dx^2 + dy^2 + dz^2) of the reference
+  // positions. A scene with more than 256 distinct lengths on a rank (an irregular point cloud)
+  // leaves bond_length_class empty and keeps one double per bond in bond_length_unclassed.
+  std::vector<std::uint8_t> bond_length_class; // n_bonds + 8: 8-byte vector loads stay inside
+  std::vector<double> length_table;            // distinct lengths, ascending (empty: unclassed)
+  std::vector<double> bond_length_unclassed;   // per bond, only when unclassed
+  bool bond_lengths_classed() const { return !bond_length_class.empty(); }
+  double bond_length(long b) const {
+    return bond_length_class.empty() ? bond_length_unclassed[static_cast<std::size_t>(b)]
+                                     : length_table[bond_length_class[static_cast<std::size_t>(b)]];
+  }
+  // The same lookup as a value for kernels: length[b] reads class + table or the plain array.
+  struct BondLengths {
+    const std::uint8_t* length_class = nullptr; // null: unclassed
+    const double* table = nullptr;              // length_table, or the per-bond array
+    double operator[](long b) const { return length_class ? table[length_class[b]] : table[b]; }
+  };
+  BondLengths bond_lengths() const {
+    return bond_length_class.empty() ? BondLengths{nullptr, bond_length_unclassed.data()}
+                                     : BondLengths{bond_length_class.data(), length_table.data()};
+  }
+  // Bytes this rank's Domain keeps per bond (neighbour, length, intact flag).
+  double bytes_per_bond() const;
   long global_bonds() const; // collective
 
   // Damage per owned point: broken fraction of its initial family (0 for empty families).
@@ -72,6 +97,9 @@ public:
   const std::vector<PetscInt>& ghost_points() const { return ghost_petsc_; }
 
 private:
+  double reference_length(long i, long b) const; // |x_j - x_i| of bond b of owned point i
+  void build_bond_lengths();
+
   std::vector<PetscInt> ghost_petsc_;
   struct NaturalScatter {
     Vec natural = nullptr;

@@ -12,7 +12,9 @@ namespace icepd {
 
 class LpsTerm : public ForceTerm {
 public:
-  LpsTerm(const Scene& scene, Domain& domain, std::size_t material);
+  // allow_vector_kernel = false keeps the scalar passes (tests compare the two bitwise).
+  LpsTerm(const Scene& scene, Domain& domain, std::size_t material,
+          bool allow_vector_kernel = true);
   ~LpsTerm() override;
   LpsTerm(const LpsTerm&) = delete;
   LpsTerm& operator=(const LpsTerm&) = delete;
@@ -34,6 +36,8 @@ public:
   // Strain energy density W_i (J/m^3) per owned point (0 for other materials), from the state of
   // the last add_forces.
   void energy_density(std::vector<double>& owned) const;
+  // True when add_forces runs the AVX-512 passes (classed lengths, uniform volume, AVX-512).
+  bool vector_kernel() const { return vector_kernel_; }
   double bulk_modulus() const { return k_; }
   double shear_modulus() const { return mu_; }
 
@@ -44,16 +48,27 @@ private:
   std::vector<std::int32_t> rows_; // owned points of this material
   double k_ = 0.0, mu_ = 0.0, density_ = 0.0, critical_stretch_ = 0.0;
   bool failure_ = false;
-  std::vector<double> weight_volume_;     // per bond: w(|xi|) V_neighbor
-  std::vector<double> inv_m_;             // per local point: 1 / m (0 for empty families)
-  std::vector<double> shear_coef_;        // per local point: 15 mu / m
-  std::vector<double> dil_coef_;          // per local point: (3k - 5mu) theta / m, this evaluation
-  std::vector<double> theta_;             // per local point
-  std::vector<double> y_;                 // 3 per local point: deformed position x + u
-  Vec theta_ghosted_ = nullptr;           // theta exchange (owned -> ghosts)
-  double dissipated_ = 0.0;               // J, this rank's running sum (energy balance)
-  std::vector<long> broken_scratch_;      // bonds of one row broken in this pass
-  std::vector<double> extension_scratch_; // their extension e
+  // w(|xi|) V_neighbor: per length class (weight_volume_class_, with its product with |xi| in
+  // weight_length_class_) when the Domain's lengths are classed and every point has the same
+  // volume (lattices), else per bond (weight_volume_).
+  std::vector<double> weight_volume_;
+  std::vector<double> weight_volume_class_, weight_length_class_;
+  bool vector_kernel_ = false;     // the AVX-512 passes apply (classed, uniform volume)
+  std::vector<double> inv_m_;      // per local point: 1 / m (0 for empty families)
+  std::vector<double> shear_coef_; // per local point: 15 mu / m
+  std::vector<double> dil_coef_;   // per local point: (3k - 5mu) theta / m, this evaluation
+  std::vector<double> theta_;      // per local point
+  std::vector<double> y_storage_;  // 4 per local point: x + u, and dil_coef in the 4th
+  double* y_ = nullptr;            // y_storage_ from its first 64-byte boundary
+  Vec theta_ghosted_ = nullptr;    // theta exchange (owned -> ghosts)
+  double dissipated_ = 0.0;        // J, this rank's running sum (energy balance)
+  // Bonds of one row broken in this pass, with their extension e, |xi| and w V_n (one per row
+  // the vector pass interleaves).
+  struct BreakScratch {
+    std::vector<long> bond;
+    std::vector<double> extension, length, weight;
+  };
+  std::vector<BreakScratch> break_scratch_;
 };
 
 } // namespace icepd

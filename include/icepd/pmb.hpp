@@ -21,8 +21,6 @@ public:
   double memory_bytes() const override;
 
 private:
-  void build_length_classes();
-
   Domain& d_;
   std::string material_name_;
   std::vector<std::int32_t> rows_;
@@ -32,10 +30,6 @@ private:
   std::vector<double> y_;       // work: current positions x + u, 4 per local point (x, y, z, 0)
   double* y4_ = nullptr;        // y_ from its first 32-byte boundary
   double uniform_volume_ = 0.0; // > 0 when every local point has this volume (no V_j gather)
-  // Per bond: index into length_table_ (the distinct bond lengths of this term's bonds), when
-  // there are at most 256 of them (lattices); empty otherwise. 8 bytes of padding at the end.
-  std::vector<std::uint8_t> length_class_;
-  std::vector<double> length_table_;
 };
 
 } // namespace icepd

@@ -415,7 +415,7 @@ TEST(CorrespondenceFailure, CriticalStretchBreaksPredictedBonds) {
     for (long b = d.bond_offset[i]; b < d.bond_offset[i + 1]; ++b) {
       const double* xi = blk.x(i);
       const double* xn = blk.x(d.bond_neighbor[b]);
-      const double l = d.bond_length[b], nx = (xn[0] - xi[0]) / l;
+      const double l = d.bond_length(b), nx = (xn[0] - xi[0]) / l;
       const double s = std::sqrt((1 + e) * (1 + e) * nx * nx + (1 - nx * nx)) - 1;
       predicted += s > 0.01 ? 0 : 1;
     }

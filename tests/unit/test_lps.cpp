@@ -7,8 +7,10 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
+#include <cstring>
 #include <limits>
 #include <memory>
 #include <random>
@@ -311,7 +313,7 @@ TEST(LpsFailure, CriticalStretchBreaksExactlyTheOverstretchedBonds) {
     for (long b = d.bond_offset[i]; b < d.bond_offset[i + 1]; ++b) {
       const long j = d.bond_neighbor[b];
       double m[3], stretched = 0.0;
-      for (int a = 0; a < 3; ++a) m[a] = (d.x[3 * j + a] - d.x[3 * i + a]) / d.bond_length[b];
+      for (int a = 0; a < 3; ++a) m[a] = (d.x[3 * j + a] - d.x[3 * i + a]) / d.bond_length(b);
       for (int a = 0; a < 3; ++a) stretched += std::pow(m[a] * (1 + h[a][a]), 2);
       const bool expect_broken = std::sqrt(stretched) - 1 > sc;
       broken += d.bond_intact[b] ? 0 : 1;
@@ -322,6 +324,89 @@ TEST(LpsFailure, CriticalStretchBreaksExactlyTheOverstretchedBonds) {
   EXPECT_GT(broken, 0);
   EXPECT_EQ(wrong, 0);
   EXPECT_EQ(asymmetric, 0);
+}
+
+// The AVX-512 passes against the scalar passes on the same deformed block, bitwise: force,
+// dilatation, broken bonds, dissipation and energy, over two evaluations (the second sees the
+// bonds the first broke). The displacement is an affine stretch plus a pseudo-random field, so
+// stretches spread over the failure threshold and bonds break at scattered lanes.
+TEST(LpsVectorKernel, BitwiseEqualToScalarPasses) {
+  const Scene scene = parse_scene(
+      block_scene(0.08, "gaussian", "{type: critical_stretch, critical_stretch: 0.002}"), "lps");
+  const PointCloud cloud = discretize(scene);
+  const std::vector<int> owner(static_cast<std::size_t>(cloud.size), 0);
+  Domain dv(MPI_COMM_SELF, scene, cloud, owner, {}), ds(MPI_COMM_SELF, scene, cloud, owner, {});
+  LpsTerm vec(scene, dv, 0), scalar(scene, ds, 0, false);
+  if (!vec.vector_kernel()) GTEST_SKIP() << "no AVX-512 on this CPU: only the scalar passes";
+  ASSERT_FALSE(scalar.vector_kernel());
+  std::mt19937 rng(7);
+  std::uniform_real_distribution<double> jitter(-1.5e-5, 1.5e-5);
+  std::vector<double> u(static_cast<std::size_t>(3 * dv.n_local()));
+  for (long i = 0; i < dv.n_local(); ++i) {
+    u[3 * i] = 2.2e-3 * dv.x[3 * i] + jitter(rng);
+    u[3 * i + 1] = -0.5e-3 * dv.x[3 * i + 1] + jitter(rng);
+    u[3 * i + 2] = jitter(rng);
+  }
+  for (int pass = 0; pass < 2; ++pass) {
+    for (bool energy : {false, true}) {
+      std::vector<double> fv(u.size(), 0.0), fs(u.size(), 0.0);
+      ForceInput iv, is;
+      iv.u = is.u = u.data();
+      iv.force = fv.data();
+      is.force = fs.data();
+      iv.want_energy = is.want_energy = energy;
+      vec.add_forces(iv);
+      scalar.add_forces(is);
+      EXPECT_EQ(0, std::memcmp(fv.data(), fs.data(), fv.size() * sizeof(double)));
+      EXPECT_EQ(0, std::memcmp(vec.dilatation().data(), scalar.dilatation().data(),
+                               vec.dilatation().size() * sizeof(double)));
+      EXPECT_EQ(iv.energy, is.energy);
+    }
+    EXPECT_EQ(dv.bond_intact, ds.bond_intact);
+    EXPECT_EQ(vec.dissipated_energy(), scalar.dissipated_energy());
+  }
+  long broken = 0;
+  for (std::uint8_t f : dv.bond_intact) broken += f ? 0 : 1;
+  EXPECT_GT(broken, 100); // the failure path was exercised
+  EXPECT_LT(broken, dv.n_bonds() / 2);
+  EXPECT_GT(vec.dissipated_energy(), 0.0);
+}
+
+// Domain's 1-byte length classes hold, for every bond, the length computed from the reference
+// positions; an irregular cloud (more than 256 distinct lengths) keeps one double per bond.
+TEST(DomainBondLengths, ClassedOnLatticeExactAndUnclassedWhenIrregular) {
+  const Scene scene = parse_scene(block_scene(0.06, "constant", "{type: none}"), "lps");
+  PointCloud cloud = discretize(scene);
+  const std::vector<int> owner(static_cast<std::size_t>(cloud.size), 0);
+  const auto check_lengths = [](const Domain& d) {
+    long wrong = 0;
+    for (long i = 0; i < d.n_owned; ++i)
+      for (long b = d.bond_offset[i]; b < d.bond_offset[i + 1]; ++b) {
+        const long j = d.bond_neighbor[b];
+        const double d0 = d.x[3 * j] - d.x[3 * i], d1 = d.x[3 * j + 1] - d.x[3 * i + 1],
+                     d2 = d.x[3 * j + 2] - d.x[3 * i + 2];
+        wrong += d.bond_length(b) == std::sqrt(std::fma(d2, d2, std::fma(d0, d0, d1 * d1))) ? 0 : 1;
+      }
+    return wrong;
+  };
+  {
+    Domain d(MPI_COMM_SELF, scene, cloud, owner, {});
+    EXPECT_TRUE(d.bond_lengths_classed());
+    EXPECT_LE(d.length_table.size(), 256u);
+    EXPECT_TRUE(std::is_sorted(d.length_table.begin(), d.length_table.end()));
+    EXPECT_EQ(check_lengths(d), 0);
+    EXPECT_EQ(d.bytes_per_bond(), 6.0);
+  }
+  std::mt19937 rng(3);
+  std::uniform_real_distribution<double> jitter(-1e-4, 1e-4);
+  for (double& p : cloud.position) p += jitter(rng);
+  Domain d(MPI_COMM_SELF, scene, cloud, owner, {});
+  EXPECT_FALSE(d.bond_lengths_classed());
+  EXPECT_EQ(d.bond_length_unclassed.size(), static_cast<std::size_t>(d.n_bonds()));
+  EXPECT_EQ(check_lengths(d), 0);
+  EXPECT_EQ(d.bytes_per_bond(), 13.0);
+  LpsTerm term(scene, d, 0);
+  EXPECT_FALSE(term.vector_kernel());
 }
 
 // Thin bar fixed at x = 0 with uniform initial velocity v0: the unloading wave from the fixed
