@@ -8,6 +8,7 @@
 #include <mpi.h>
 
 #include <cmath>
+#include <cstdio>
 #include <memory>
 #include <string>
 
@@ -118,5 +119,48 @@ TEST(CorrespondenceMpi, SameAsOneRankBitwise) {
     EXPECT_EQ(total_mismatch, 0);
     EXPECT_GT(total_broken, 0); // the field breaks some bonds but not all
     EXPECT_LT(total_broken, dist.domain->global_bonds());
+  }
+}
+
+// Removing broken bonds only dissipates (docs/models.md, "Removing broken bonds"): in the
+// evaluation that breaks bonds, the energy stored after the break plus the dissipated energy
+// equals the energy of the same state with every bond intact (the failure-free term), and the
+// stored energy never exceeds it.
+TEST(CorrespondenceMpi, BreakingOnlyDissipates) {
+  for (const char* failure : {"{type: equivalent_strain, critical_equivalent_strain: 0.003}",
+                              "{type: critical_stretch, critical_stretch: 0.0015}"}) {
+    SCOPED_TRACE(failure);
+    const std::string stab = "{type: silling2017, coefficient: 0.2}";
+    Distributed breaking(MPI_COMM_WORLD, scene_text(failure, stab));
+    Distributed intact(MPI_COMM_WORLD, scene_text("{type: none}", stab));
+    const auto energy = [](Distributed& d, const std::vector<double>& u) {
+      std::vector<double> f(static_cast<std::size_t>(3 * d.domain->n_owned), 0.0);
+      ForceInput in;
+      in.u = u.data();
+      in.force = f.data();
+      in.want_energy = true;
+      d.term->add_forces(in);
+      double local[2] = {in.energy, d.term->dissipated_energy()}, total[2] = {0, 0};
+      MPI_Allreduce(local, total, 2, MPI_DOUBLE, MPI_SUM, MPI_COMM_WORLD);
+      return std::vector<double>{total[0], total[1]};
+    };
+    const std::vector<double> whole = energy(intact, intact.field(1.5e-3));
+    const std::vector<double> after = energy(breaking, breaking.field(1.5e-3));
+    long broken = 0, reduced = 0;
+    for (std::uint8_t b : breaking.domain->bond_intact) broken += b == 0;
+    for (std::int32_t i : breaking.term->rows()) reduced += breaking.term->retention(i) < 1.0;
+    long totals[2] = {0, 0}, locals[2] = {broken, reduced};
+    MPI_Allreduce(locals, totals, 2, MPI_LONG, MPI_SUM, MPI_COMM_WORLD);
+    ASSERT_GT(totals[0], 0);
+    EXPECT_GT(totals[1], 0);  // some refits would have raised the energy: the rule is exercised
+    EXPECT_GT(after[1], 0.0); // some energy released
+    EXPECT_LT(after[0], whole[0]); // none created
+    EXPECT_NEAR(after[0] + after[1], whole[0], 1e-12 * whole[0]);
+    int rank = 0;
+    MPI_Comm_rank(MPI_COMM_WORLD, &rank);
+    if (rank == 0)
+      std::printf("[ info ] %s: %ld bond sides broken, %ld points with retention < 1, stored "
+                  "%.6g J + dissipated %.6g J, intact %.6g J\n",
+                  failure, totals[0], totals[1], after[0], after[1], whole[0]);
   }
 }
