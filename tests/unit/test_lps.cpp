@@ -331,45 +331,49 @@ TEST(LpsFailure, CriticalStretchBreaksExactlyTheOverstretchedBonds) {
 // bonds the first broke). The displacement is an affine stretch plus a pseudo-random field, so
 // stretches spread over the failure threshold and bonds break at scattered lanes.
 TEST(LpsVectorKernel, BitwiseEqualToScalarPasses) {
-  const Scene scene = parse_scene(
-      block_scene(0.08, "gaussian", "{type: critical_stretch, critical_stretch: 0.002}"), "lps");
-  const PointCloud cloud = discretize(scene);
-  const std::vector<int> owner(static_cast<std::size_t>(cloud.size), 0);
-  Domain dv(MPI_COMM_SELF, scene, cloud, owner, {}), ds(MPI_COMM_SELF, scene, cloud, owner, {});
-  LpsTerm vec(scene, dv, 0), scalar(scene, ds, 0, false);
-  if (!vec.vector_kernel()) GTEST_SKIP() << "no AVX-512 on this CPU: only the scalar passes";
-  ASSERT_FALSE(scalar.vector_kernel());
-  std::mt19937 rng(7);
-  std::uniform_real_distribution<double> jitter(-1.5e-5, 1.5e-5);
-  std::vector<double> u(static_cast<std::size_t>(3 * dv.n_local()));
-  for (long i = 0; i < dv.n_local(); ++i) {
-    u[3 * i] = 2.2e-3 * dv.x[3 * i] + jitter(rng);
-    u[3 * i + 1] = -0.5e-3 * dv.x[3 * i + 1] + jitter(rng);
-    u[3 * i + 2] = jitter(rng);
-  }
-  for (int pass = 0; pass < 2; ++pass) {
-    for (bool energy : {false, true}) {
-      std::vector<double> fv(u.size(), 0.0), fs(u.size(), 0.0);
-      ForceInput iv, is;
-      iv.u = is.u = u.data();
-      iv.force = fv.data();
-      is.force = fs.data();
-      iv.want_energy = is.want_energy = energy;
-      vec.add_forces(iv);
-      scalar.add_forces(is);
-      EXPECT_EQ(0, std::memcmp(fv.data(), fs.data(), fv.size() * sizeof(double)));
-      EXPECT_EQ(0, std::memcmp(vec.dilatation().data(), scalar.dilatation().data(),
-                               vec.dilatation().size() * sizeof(double)));
-      EXPECT_EQ(iv.energy, is.energy);
+  // gaussian: w V gathered per class; constant: the uniform-weight path.
+  for (const char* influence : {"gaussian", "constant"}) {
+    SCOPED_TRACE(influence);
+    const Scene scene = parse_scene(
+        block_scene(0.08, influence, "{type: critical_stretch, critical_stretch: 0.002}"), "lps");
+    const PointCloud cloud = discretize(scene);
+    const std::vector<int> owner(static_cast<std::size_t>(cloud.size), 0);
+    Domain dv(MPI_COMM_SELF, scene, cloud, owner, {}), ds(MPI_COMM_SELF, scene, cloud, owner, {});
+    LpsTerm vec(scene, dv, 0), scalar(scene, ds, 0, false);
+    if (!vec.vector_kernel()) GTEST_SKIP() << "no AVX-512 on this CPU: only the scalar passes";
+    ASSERT_FALSE(scalar.vector_kernel());
+    std::mt19937 rng(7);
+    std::uniform_real_distribution<double> jitter(-1.5e-5, 1.5e-5);
+    std::vector<double> u(static_cast<std::size_t>(3 * dv.n_local()));
+    for (long i = 0; i < dv.n_local(); ++i) {
+      u[3 * i] = 2.2e-3 * dv.x[3 * i] + jitter(rng);
+      u[3 * i + 1] = -0.5e-3 * dv.x[3 * i + 1] + jitter(rng);
+      u[3 * i + 2] = jitter(rng);
     }
-    EXPECT_EQ(dv.bond_intact, ds.bond_intact);
-    EXPECT_EQ(vec.dissipated_energy(), scalar.dissipated_energy());
+    for (int pass = 0; pass < 2; ++pass) {
+      for (bool energy : {false, true}) {
+        std::vector<double> fv(u.size(), 0.0), fs(u.size(), 0.0);
+        ForceInput iv, is;
+        iv.u = is.u = u.data();
+        iv.force = fv.data();
+        is.force = fs.data();
+        iv.want_energy = is.want_energy = energy;
+        vec.add_forces(iv);
+        scalar.add_forces(is);
+        EXPECT_EQ(0, std::memcmp(fv.data(), fs.data(), fv.size() * sizeof(double)));
+        EXPECT_EQ(0, std::memcmp(vec.dilatation().data(), scalar.dilatation().data(),
+                                 vec.dilatation().size() * sizeof(double)));
+        EXPECT_EQ(iv.energy, is.energy);
+      }
+      EXPECT_EQ(dv.bond_intact, ds.bond_intact);
+      EXPECT_EQ(vec.dissipated_energy(), scalar.dissipated_energy());
+    }
+    long broken = 0;
+    for (std::uint8_t f : dv.bond_intact) broken += f ? 0 : 1;
+    EXPECT_GT(broken, 100); // the failure path was exercised
+    EXPECT_LT(broken, dv.n_bonds() / 2);
+    EXPECT_GT(vec.dissipated_energy(), 0.0);
   }
-  long broken = 0;
-  for (std::uint8_t f : dv.bond_intact) broken += f ? 0 : 1;
-  EXPECT_GT(broken, 100); // the failure path was exercised
-  EXPECT_LT(broken, dv.n_bonds() / 2);
-  EXPECT_GT(vec.dissipated_energy(), 0.0);
 }
 
 // Domain's 1-byte length classes hold, for every bond, the length computed from the reference
