@@ -154,6 +154,16 @@ inline Lanes lanes_of(long b, long end, const std::int32_t* neighbor, std::int32
   return {live, tail};
 }
 
+// |xi| of bonds b .. b+7 (lanes in m; the others 1): through Domain's 1-byte classes (padded by
+// 8, but masked anyway) into its table, or from its per-bond array when unclassed.
+inline __m512d load_lengths(const Domain::BondLengths& lengths, long b, __mmask8 m, __m512d one) {
+  if (lengths.length_class)
+    return _mm512_mask_i32gather_pd(
+        one, m, _mm256_cvtepu8_epi32(_mm_maskz_loadu_epi8(m, lengths.length_class + b)),
+        lengths.table, 8);
+  return _mm512_mask_loadu_pd(one, m, lengths.table + b);
+}
+
 inline __mmask8 intact_mask(const std::uint8_t* intact, long b, __mmask8 live) {
   const __m128i flags = _mm_maskz_loadu_epi8(live, intact + b);
   return __mmask8(_mm_test_epi8_mask(flags, flags) & live);
@@ -211,7 +221,7 @@ CorrespondenceTerm::CorrespondenceTerm(const Scene& scene, Domain& domain, std::
   weight_.assign(nb, 0.0);
   for (std::int32_t i : rows_)
     for (long b = d_.bond_offset[i]; b < d_.bond_offset[i + 1]; ++b) {
-      omega_[b] = influence(influence_, d_.bond_length[b], delta_);
+      omega_[b] = influence(influence_, d_.bond_length(b), delta_);
       weight_[b] = omega_[b] * d_.volume[d_.bond_neighbor[b]];
     }
   {
@@ -260,7 +270,7 @@ void CorrespondenceTerm::build_screening_grid() {
   double longest = 0.0;
   for (std::int32_t i : rows_)
     for (long b = d_.bond_offset[i]; b < d_.bond_offset[i + 1]; ++b)
-      longest = std::max(longest, d_.bond_length[b]);
+      longest = std::max(longest, d_.bond_length(b));
   if (nl == 0 || !(longest > 0.0)) return;
   const double h = longest * (1.0 + 1e-9);
   double lo[3], hi[3];
@@ -348,14 +358,14 @@ double CorrespondenceTerm::point_energy(std::int32_t i, const double* u) const {
                (h[3 * k] * s[0] + h[3 * k + 1] * s[1] + h[3 * k + 2] * s[2]);
       const double w = weight_[b];
       if (stab_ == StabilizationKind::Silling2017) {
-        springs += 0.5 * stab_scale_[i] * w / d_.bond_length[b] *
+        springs += 0.5 * stab_scale_[i] * w / d_.bond_length(b) *
                    (z[0] * z[0] + z[1] * z[1] + z[2] * z[2]);
       } else if (stab_ == StabilizationKind::Littlewood) {
         const double y[3] = {s[0] + u[3 * j] - u[3 * i], s[1] + u[3 * j + 1] - u[3 * i + 1],
                              s[2] + u[3 * j + 2] - u[3 * i + 2]};
         const double yy = y[0] * y[0] + y[1] * y[1] + y[2] * y[2];
         const double zy = z[0] * y[0] + z[1] * y[1] + z[2] * y[2];
-        if (yy > 0.0) springs += 0.5 * stab_scale_[i] * w / d_.bond_length[b] * zy * zy / yy;
+        if (yy > 0.0) springs += 0.5 * stab_scale_[i] * w / d_.bond_length(b) * zy * zy / yy;
       } else if (stab_ == StabilizationKind::Wan2019) {
         springs += 0.5 * w *
                    (c[0] * z[0] * z[0] + c[1] * z[1] * z[1] + c[2] * z[2] * z[2] +
@@ -482,7 +492,7 @@ void CorrespondenceTerm::deformation_pass(const std::int32_t* rows, std::size_t 
                                           const double* u) {
   const long* offset = d_.bond_offset.data();
   const std::int32_t* neighbor = d_.bond_neighbor.data();
-  const double* length = d_.bond_length.data();
+  const Domain::BondLengths length = d_.bond_lengths();
   std::uint8_t* intact = d_.bond_intact.data();
   const double* x = d_.x.data();
   const double* weight = weight_.data();
@@ -499,7 +509,7 @@ void CorrespondenceTerm::deformation_pass(const std::int32_t* rows, std::size_t 
     const std::int32_t* const nbr = neighbor;
     const std::uint8_t* const flags = intact;
     const double* const wts = weight;
-    [[maybe_unused]] const double* const lens = length;
+    [[maybe_unused]] const Domain::BondLengths lens = length;
     const double* xu = xu_;
     const __m512d vsc = _mm512_set1_pd(sc), one = _mm512_set1_pd(1.0), zero = _mm512_setzero_pd();
     const __m512d uniform_w = _mm512_set1_pd(uniform_weight_);
@@ -530,7 +540,7 @@ void CorrespondenceTerm::deformation_pass(const std::int32_t* rows, std::size_t 
                         y2 = _mm512_add_pd(s2, e2);
           const __m512d dist = _mm512_sqrt_pd(
               _mm512_fmadd_pd(y2, y2, _mm512_fmadd_pd(y1, y1, _mm512_mul_pd(y0, y0))));
-          const __m512d len = _mm512_mask_loadu_pd(one, m, lens + b);
+          const __m512d len = load_lengths(lens, b, m, one);
           const __mmask8 broke = _mm512_mask_cmp_pd_mask(
               m, _mm512_div_pd(_mm512_sub_pd(dist, len), len), vsc, _CMP_GT_OQ);
           if (broke)
@@ -743,7 +753,7 @@ void CorrespondenceTerm::force_pass(const double* block, const double* u, double
   const std::uint8_t* intact = d_.bond_intact.data();
   const double* x = d_.x.data();
   const double* weight = weight_.data();
-  [[maybe_unused]] const double* length = d_.bond_length.data();
+  [[maybe_unused]] const Domain::BondLengths length = d_.bond_lengths();
   const long bs = block_size_;
 #if defined(ICEPD_CORR_AVX512)
   // No stabilisation or Silling 2017: 8 bonds per vector, lanes as in deformation_pass (the
@@ -761,7 +771,7 @@ void CorrespondenceTerm::force_pass(const double* block, const double* u, double
       const std::int32_t* const nbr = neighbor;
       const std::uint8_t* const flags = intact;
       const double* const wts = weight;
-      [[maybe_unused]] const double* const lens = length;
+      [[maybe_unused]] const Domain::BondLengths lens = length;
       const double* const blk = block;
       const double* xu = xu_;
       const __m512d zero = _mm512_setzero_pd(), one = _mm512_set1_pd(1.0),
@@ -852,7 +862,7 @@ void CorrespondenceTerm::force_pass(const double* block, const double* u, double
             const __m512d zn1 = _mm512_sub_pd(hns(1), e1);
             const __m512d zn2 = _mm512_sub_pd(hns(2), e2);
             const __m512d ki = _mm512_set1_pd(ai[18]), kn = an[18];
-            const __m512d c = _mm512_div_pd(w, _mm512_mask_loadu_pd(one, m, lens + b));
+            const __m512d c = _mm512_div_pd(w, load_lengths(lens, b, m, one));
             f0 = _mm512_mask3_fmadd_pd(c, _mm512_fmsub_pd(ki, zi0, _mm512_mul_pd(kn, zn0)), f0, m);
             f1 = _mm512_mask3_fmadd_pd(c, _mm512_fmsub_pd(ki, zi1, _mm512_mul_pd(kn, zn1)), f1, m);
             f2 = _mm512_mask3_fmadd_pd(c, _mm512_fmsub_pd(ki, zi2, _mm512_mul_pd(kn, zn2)), f2, m);
@@ -1013,9 +1023,9 @@ double CorrespondenceTerm::stable_dt() const {
                                      2.0 * mu_ * max_symmetric_eigenvalue(kinv));
     for (long b = d_.bond_offset[i]; b < d_.bond_offset[i + 1]; ++b) {
       if (!d_.bond_intact[b]) continue;
-      moment += weight_[b] * d_.bond_length[b];
+      moment += weight_[b] * d_.bond_length(b);
       if (stab_ == StabilizationKind::Littlewood || stab_ == StabilizationKind::Silling2017)
-        spring += 2.0 * stab_scale_[i] * weight_[b] / d_.bond_length[b]; // both ends' springs
+        spring += 2.0 * stab_scale_[i] * weight_[b] / d_.bond_length(b); // both ends' springs
       else if (stab_ == StabilizationKind::Wan2019)
         spring += 2.0 * c1_norm * weight_[b];
     }
