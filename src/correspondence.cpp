@@ -217,12 +217,11 @@ CorrespondenceTerm::CorrespondenceTerm(const Scene& scene, Domain& domain, std::
   block_size_ = block_size_of(stab_);
 
   const std::size_t nb = static_cast<std::size_t>(d_.n_bonds());
-  omega_.assign(nb, 0.0);
   weight_.assign(nb, 0.0);
   for (std::int32_t i : rows_)
     for (long b = d_.bond_offset[i]; b < d_.bond_offset[i + 1]; ++b) {
-      omega_[b] = influence(influence_, d_.bond_length(b), delta_);
-      weight_[b] = omega_[b] * d_.volume[d_.bond_neighbor[b]];
+      const double omega = influence(influence_, d_.bond_length(b), delta_);
+      weight_[b] = omega * d_.volume[d_.bond_neighbor[b]];
     }
   {
     bool uniform = true;
@@ -1040,9 +1039,8 @@ double CorrespondenceTerm::stable_dt() const {
 
 double CorrespondenceTerm::memory_bytes() const {
   const double n = static_cast<double>(d_.n_owned), nl = static_cast<double>(d_.n_local());
-  return static_cast<double>(omega_.size() + weight_.size()) * 8.0 + n * (9 + 9 + 6 + 1) * 8.0 +
-         n * 2.0 + nl * block_size_ * 8.0 +
-         (failure_ == FailureKind::EquivalentStrain ? nl * 6 * 8.0 : 0.0) +
+  return static_cast<double>(weight_.size()) * 8.0 + n * (9 + 9 + 6 + 1) * 8.0 + n * 2.0 +
+         nl * block_size_ * 8.0 + (failure_ == FailureKind::EquivalentStrain ? nl * 6 * 8.0 : 0.0) +
          8.0 * static_cast<double>(xu_storage_.size() + point_bound_.size() + cell_max_.size() +
                                    around_max_.size()) +
          4.0 * static_cast<double>(cell_of_.size());

@@ -89,7 +89,6 @@ private:
   void fill_kernel_rows(const double* u);
   double uniform_weight_ = 0.0; // > 0: every bond of the rows has this w V_n (no weight stream)
 
-  std::vector<double> omega_;  // per bond: influence w(|xi|)
   std::vector<double> weight_; // per bond: w(|xi|) V_n
   // Per owned point (local index).
   std::vector<double> kinv_;       // 9: K^-1 over intact bonds
