@@ -233,6 +233,9 @@ CorrespondenceTerm::CorrespondenceTerm(const Scene& scene, Domain& domain, std::
       }
     if (uniform && first > 0.0) uniform_weight_ = first;
   }
+  if (stab_ == StabilizationKind::Silling2017 && uniform_weight_ > 0.0 &&
+      !d_.bond_length_class.empty())
+    for (double len : d_.length_table) spring_table_.push_back(uniform_weight_ / len);
   {
     const long nl = d_.n_local();
     xu_storage_.assign(static_cast<std::size_t>(8 * nl + 8), 0.0);
@@ -764,7 +767,7 @@ void CorrespondenceTerm::force_pass(const double* block, const double* u, double
   if constexpr (Stab == StabilizationKind::None || Stab == StabilizationKind::Silling2017) {
     constexpr bool Stabilised = Stab == StabilizationKind::Silling2017;
     if (Stabilised && u != xu_source_) fill_kernel_rows(u);
-    const auto vector_pass = [&]<bool UniformWeight>() {
+    const auto vector_pass = [&]<bool UniformWeight, bool SpringTable>() {
       // Plain locals: read through the closure, every bond chunk would reload them.
       const long* const offs = offset;
       const std::int32_t* const nbr = neighbor;
@@ -772,6 +775,7 @@ void CorrespondenceTerm::force_pass(const double* block, const double* u, double
       const double* const wts = weight;
       [[maybe_unused]] const Domain::BondLengths lens = length;
       const double* const blk = block;
+      [[maybe_unused]] const double* const springs = spring_table_.data();
       const double* xu = xu_;
       const __m512d zero = _mm512_setzero_pd(), one = _mm512_set1_pd(1.0),
                     uniform_w = _mm512_set1_pd(uniform_weight_);
@@ -861,7 +865,13 @@ void CorrespondenceTerm::force_pass(const double* block, const double* u, double
             const __m512d zn1 = _mm512_sub_pd(hns(1), e1);
             const __m512d zn2 = _mm512_sub_pd(hns(2), e2);
             const __m512d ki = _mm512_set1_pd(ai[18]), kn = an[18];
-            const __m512d c = _mm512_div_pd(w, load_lengths(lens, b, m, one));
+            const __m512d c =
+                SpringTable
+                    ? _mm512_mask_i32gather_pd(
+                          one, m,
+                          _mm256_cvtepu8_epi32(_mm_maskz_loadu_epi8(m, lens.length_class + b)),
+                          springs, 8)
+                    : _mm512_div_pd(w, load_lengths(lens, b, m, one));
             f0 = _mm512_mask3_fmadd_pd(c, _mm512_fmsub_pd(ki, zi0, _mm512_mul_pd(kn, zn0)), f0, m);
             f1 = _mm512_mask3_fmadd_pd(c, _mm512_fmsub_pd(ki, zi1, _mm512_mul_pd(kn, zn1)), f1, m);
             f2 = _mm512_mask3_fmadd_pd(c, _mm512_fmsub_pd(ki, zi2, _mm512_mul_pd(kn, zn2)), f2, m);
@@ -872,10 +882,12 @@ void CorrespondenceTerm::force_pass(const double* block, const double* u, double
         force[3 * i + 2] += _mm512_reduce_add_pd(f2);
       }
     };
-    if (uniform_weight_ > 0.0)
-      vector_pass.template operator()<true>();
+    if (!spring_table_.empty())
+      vector_pass.template operator()<true, true>();
+    else if (uniform_weight_ > 0.0)
+      vector_pass.template operator()<true, false>();
     else
-      vector_pass.template operator()<false>();
+      vector_pass.template operator()<false, false>();
     return;
   }
 #endif

@@ -88,6 +88,9 @@ private:
   const double* xu_source_ = nullptr; // the u last copied into xu_
   void fill_kernel_rows(const double* u);
   double uniform_weight_ = 0.0; // > 0: every bond of the rows has this w V_n (no weight stream)
+  // Silling 2017 with a uniform w V_n and classed lengths: w V_n / |xi| per length class (the
+  // same doubles as the per-bond division). Empty otherwise.
+  std::vector<double> spring_table_;
 
   std::vector<double> weight_; // per bond: w(|xi|) V_n
   // Per owned point (local index).
