@@ -16,7 +16,7 @@ proportional to delta / w, hence order 1 in dx (dispersion, O((k delta)^2) ~ 1e-
 step, O(dt^2), are far smaller). Measured order 1.02 (pairwise 0.99, 1.04); tolerance +-0.25,
 errors must fall monotonically, and the PD bar must be softer than the continuum (f < f_bar).
 The two coarser lattices with --reference finest and two metrics check the multi-metric path
-used for the ice scene (errors recomputed here)."""
+used for the ice scene (errors recomputed here), and --reuse (nothing rerun, same numbers)."""
 
 import math
 
@@ -88,6 +88,16 @@ class SpatialConvergence(unittest.TestCase):
                        "bar_frequency,kinetic_energy_final", "--set", "output.history_every=1")
             self.assertTrue(os.path.getsize(os.path.join(d, "analytic", "work_precision.png"))
                             > 1000)
+            # --reuse: the same ladder again runs nothing and measures the same frequencies.
+            stamps = {r["run_dir"]: os.path.getmtime(os.path.join(r["run_dir"], "run.json"))
+                      for r in fin["rows"]}
+            again = tool(BAR, os.path.join(d, "finest"), "--spacings", "0.01,0.005",
+                         "--horizon-factors", "3", "--integrators", "symplectic_euler",
+                         "--reference", "finest", "--metric", "bar_frequency", "--reuse")
+            for r, b in zip(again["rows"], fin["rows"]):
+                self.assertEqual(os.path.getmtime(os.path.join(r["run_dir"], "run.json")),
+                                 stamps[r["run_dir"]])
+                self.assertEqual(r["metric"], b["metric:bar_frequency"])
         self.assertEqual(res["ladder"], "dx")
         rows = sorted(res["rows"], key=lambda r: -r["spacing"])
         self.assertEqual([r["spacing"] for r in rows], [0.01, 0.005, 0.0025])
