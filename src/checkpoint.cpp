@@ -7,8 +7,9 @@
 //                                          sorted by neighbour scene id), points in scene-id order
 //   /ledger_trapezoid (N,6)                f64, the energy ledger's last trapezoid node (u, f V)
 //                                          of each prescribed point (0 elsewhere), scene-id order
-//   attributes "ledger" and "term:<name>"  the ledger's and the terms' running sums (per rank,
-//                                          include/icepd/rank_values.hpp)
+//   /ledger, /term:<name> (n,)             f64, the ledger's and the terms' state, identical on
+//                                          every rank (per-rank running sums, rank_values.hpp,
+//                                          and per-point values); attributes in older files
 // Nothing depends on the partition, so any rank count can restart it. The file is written as
 // checkpoint-<step>.h5.tmp, fsynced and renamed, so a kill never leaves a half-written file under
 // the final name.
@@ -204,16 +205,27 @@ struct H5File {
     ok_status(H5Aread(a.get(), mem_type, &value), "read an attribute");
     return value;
   }
-  void attr_doubles(const char* name, const std::vector<double>& values) {
-    const hsize_t n = values.size();
-    H5 space(H5Screate_simple(1, &n, nullptr), H5Sclose);
-    H5 a(ok(H5Acreate2(file.get(), name, H5T_IEEE_F64LE, space.get(), H5P_DEFAULT, H5P_DEFAULT),
-            std::string("create attribute ") + name),
-         H5Aclose);
-    ok_status(H5Awrite(a.get(), H5T_NATIVE_DOUBLE, values.data()), "write an attribute");
+  // A vector that every rank holds identically (the terms' and the ledger's running sums, which
+  // can be one value per point): a 1-D dataset written by rank 0 alone, because attributes are
+  // limited to 64 KiB (a 60,000-point plate's per-point state is 480 KB).
+  void write_replicated(const char* name, const std::vector<double>& values, int rank) {
+    const long n = static_cast<long>(values.size());
+    write_rows(name, H5T_IEEE_F64LE, H5T_NATIVE_DOUBLE, n, 1, 0, rank == 0 ? n : 0, values.data());
   }
-  // Empty if absent.
-  std::vector<double> read_attr_doubles(const char* name) const {
+  // Empty if absent. Every rank reads the whole vector. Checkpoints written before these were
+  // datasets hold them as attributes of "/".
+  std::vector<double> read_replicated(const char* name) {
+    if (H5Lexists(file.get(), name, H5P_DEFAULT) > 0) {
+      H5 dset(ok(H5Dopen2(file.get(), name, H5P_DEFAULT), std::string("open dataset /") + name),
+              H5Dclose);
+      H5 space(ok(H5Dget_space(dset.get()), std::string("get the dataspace of /") + name),
+               H5Sclose);
+      const hssize_t n = H5Sget_simple_extent_npoints(space.get());
+      std::vector<double> values(static_cast<std::size_t>(std::max<hssize_t>(n, 0)));
+      read_rows(name, H5T_NATIVE_DOUBLE, static_cast<long>(values.size()), 1, 0,
+                static_cast<long>(values.size()), values.data());
+      return values;
+    }
     if (H5Aexists(file.get(), name) <= 0) return {};
     H5 a(ok(H5Aopen(file.get(), name, H5P_DEFAULT), std::string("open attribute ") + name),
          H5Aclose);
@@ -532,9 +544,9 @@ std::string write_checkpoint(Solver& solver, const std::string& dir, long histor
     f.attr_string("version", ICEPD_VERSION);
     for (const auto& term : CheckpointAccess::terms(solver)) {
       const std::vector<double> values = term->checkpoint_state(); // collective
-      if (!values.empty()) f.attr_doubles(("term:" + term->name()).c_str(), values);
+      if (!values.empty()) f.write_replicated(("term:" + term->name()).c_str(), values, rank);
     }
-    f.attr_doubles("ledger", ledger_state);
+    f.write_replicated("ledger", ledger_state, rank);
     f.write_rows("ledger_trapezoid", H5T_IEEE_F64LE, H5T_NATIVE_DOUBLE, d.n_global, 6,
                  d.natural_first, d.natural_rows, trapezoid_nat.data());
     f.write_rows("displacement", H5T_IEEE_F64LE, H5T_NATIVE_DOUBLE, d.n_global, 3, d.natural_first,
@@ -650,9 +662,9 @@ CheckpointInfo load_checkpoint(Solver& solver, const std::string& path) {
       throw std::runtime_error("icepd: checkpoint '" + path + msg + " (was -ts_dt given?)");
     }
     for (const auto& term : CheckpointAccess::terms(solver))
-      term_state.push_back(f.read_attr_doubles(("term:" + term->name()).c_str()));
+      term_state.push_back(f.read_replicated(("term:" + term->name()).c_str()));
     // Checkpoints written before the ledger was saved lack both; its sums then restart at zero.
-    ledger_state = f.read_attr_doubles("ledger");
+    ledger_state = f.read_replicated("ledger");
     if (!ledger_state.empty()) {
       trapezoid_nat.resize(static_cast<std::size_t>(6 * d.natural_rows));
       f.read_rows("ledger_trapezoid", H5T_NATIVE_DOUBLE, d.n_global, 6, d.natural_first,

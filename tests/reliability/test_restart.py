@@ -135,6 +135,27 @@ class RestartTest(unittest.TestCase):
                     np.testing.assert_allclose(got["energy_balance_error"],
                                                ref["energy_balance_error"], rtol=1e-12, atol=0)
 
+    def test_per_point_term_state_larger_than_an_attribute(self):
+        # 10,800 correspondence points: the term's per-point state (86 KB) exceeds HDF5's 64 KiB
+        # attribute limit, which made the paper plate's first checkpoint abort the run.
+        scene = os.path.join(relib.SCENES, "corr-plate.yaml")
+        ref = os.path.join(self.tmp, "corr-reference")
+        r = relib.run(["run", scene, "-o", ref, "--quiet"], ranks=2)
+        self.assertEqual(r.returncode, 0, r.stdout + r.stderr)
+        self.assertIn("checkpoint-00000004.h5", os.listdir(ref))
+        out = os.path.join(self.tmp, "corr-killed")
+        job = relib.Background(["run", scene, "-o", out, "--quiet"], ranks=2,
+                               env={"ICEPD_TEST_STALL_AT_STEP": "5"})
+        found = job.wait_for("stalled at step 5")
+        job.kill_group()
+        self.assertTrue(found, "marker not seen:\n" + job.text())
+        r = relib.run(["run", scene, "-o", out, "--quiet", "--restart", "latest"], ranks=1)
+        self.assertEqual(r.returncode, 0, r.stdout + r.stderr)
+        want, got = fields(os.path.join(ref, "fields.h5")), fields(os.path.join(out, "fields.h5"))
+        self.assertEqual(sorted(got), sorted(want))
+        for key, value in want.items():
+            self.assertTrue(np.array_equal(got[key], value), f"field {key} differs")
+
     def test_kill_while_writing_checkpoint_keeps_previous(self):
         out = self.interrupted_run("killed-writing", {"ICEPD_TEST_CHECKPOINT_STALL_AT": "150"},
                                    "checkpoint stalled before rename at step 150")
