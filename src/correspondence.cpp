@@ -111,13 +111,26 @@ double influence(InfluenceKind kind, double length, double delta) {
   return 1.0;
 }
 
+// Silling 2017's exchange block per point, laid out for the force kernel's 512-bit rows (A =
+// retention x P K^-1, k = retention x stabilisation scale, kH = k H):
+//   [0..7]   A00 A01 A02 k   | A10 A11 A12 0
+//   [8..15]  kH00 kH01 kH02 0 | kH10 kH11 kH12 0
+//   [16..23] A20 A21 A22 0   | kH20 kH21 kH22 0
+// so a row times (xi, 0, xi, 0) gives the matrix rows' products with no transpose (k meets the
+// 0 of the padded x rows).
+constexpr int silling_block = 24;
+constexpr int silling_a[9] = {0, 1, 2, 4, 5, 6, 16, 17, 18};
+constexpr int silling_kh[9] = {8, 9, 10, 12, 13, 14, 20, 21, 22};
+constexpr int silling_k = 3;
+
 int block_size_of(StabilizationKind kind) {
   switch (kind) {
   case StabilizationKind::None:
     return 9; // A
   case StabilizationKind::Littlewood:
-  case StabilizationKind::Silling2017:
     return 19; // A, H, bond stiffness scale
+  case StabilizationKind::Silling2017:
+    return silling_block; // A, k H, k in the force kernel's padded rows
   case StabilizationKind::Wan2019:
     return 24; // A, H, C:K^-1 (symmetric, 6)
   }
@@ -154,8 +167,9 @@ inline Lanes lanes_of(long b, long end, const std::int32_t* neighbor, std::int32
   return {live, tail};
 }
 
-// |xi| of bonds b .. b+7 (lanes in m; the others 1): through Domain's 1-byte classes (padded by
-// 8, but masked anyway) into its table, or from its per-bond array when unclassed.
+// |xi| of bonds b .. b+7 (lanes in m; the others `one`): through Domain's 1-byte classes (padded
+// by 8, but masked anyway) into its table, or from its per-bond array when unclassed. The
+// weights w V_n (per class or per bond) are read the same way.
 inline __m512d load_lengths(const Domain::BondLengths& lengths, long b, __mmask8 m, __m512d one) {
   if (lengths.length_class)
     return _mm512_mask_i32gather_pd(
@@ -216,26 +230,47 @@ CorrespondenceTerm::CorrespondenceTerm(const Scene& scene, Domain& domain, std::
     stab_ = StabilizationKind::None; // coefficient 0 is "off": compile the pass away
   block_size_ = block_size_of(stab_);
 
-  const std::size_t nb = static_cast<std::size_t>(d_.n_bonds());
-  weight_.assign(nb, 0.0);
-  for (std::int32_t i : rows_)
-    for (long b = d_.bond_offset[i]; b < d_.bond_offset[i + 1]; ++b) {
-      const double omega = influence(influence_, d_.bond_length(b), delta_);
-      weight_[b] = omega * d_.volume[d_.bond_neighbor[b]];
-    }
+  // w V_n per length class if every bond of the rows gives its class's double (checked bond by
+  // bond, so the table holds exactly the per-bond products); else one double per bond.
+  const auto bond_product = [&](long b) {
+    return influence(influence_, d_.bond_length(b), delta_) * d_.volume[d_.bond_neighbor[b]];
+  };
+  if (d_.bond_lengths_classed()) {
+    std::vector<double> table(d_.length_table.size(), 0.0);
+    std::vector<std::uint8_t> seen(d_.length_table.size(), 0);
+    bool classed = true;
+    for (std::int32_t i : rows_)
+      for (long b = d_.bond_offset[i]; classed && b < d_.bond_offset[i + 1]; ++b) {
+        const std::uint8_t c = d_.bond_length_class[static_cast<std::size_t>(b)];
+        const double w = bond_product(b);
+        if (!seen[c]) {
+          seen[c] = 1;
+          table[c] = w;
+        } else if (!(table[c] == w)) {
+          classed = false;
+        }
+      }
+    if (classed) weight_class_ = std::move(table);
+  }
+  if (weight_class_.empty()) {
+    weight_.assign(static_cast<std::size_t>(d_.n_bonds()), 0.0);
+    for (std::int32_t i : rows_)
+      for (long b = d_.bond_offset[i]; b < d_.bond_offset[i + 1]; ++b) weight_[b] = bond_product(b);
+  }
   {
     bool uniform = true;
     double first = -1.0;
     for (std::int32_t i : rows_)
       for (long b = d_.bond_offset[i]; b < d_.bond_offset[i + 1]; ++b) {
-        if (first < 0.0) first = weight_[b];
-        uniform = uniform && weight_[b] == first;
+        const double w = bond_weight(b);
+        if (first < 0.0) first = w;
+        uniform = uniform && w == first;
       }
     if (uniform && first > 0.0) uniform_weight_ = first;
   }
-  if (stab_ == StabilizationKind::Silling2017 && uniform_weight_ > 0.0 &&
-      !d_.bond_length_class.empty())
-    for (double len : d_.length_table) spring_table_.push_back(uniform_weight_ / len);
+  if (stab_ == StabilizationKind::Silling2017 && !weight_class_.empty())
+    for (std::size_t c = 0; c < weight_class_.size(); ++c)
+      spring_table_.push_back(weight_class_[c] / d_.length_table[c]);
   {
     const long nl = d_.n_local();
     xu_storage_.assign(static_cast<std::size_t>(8 * nl + 8), 0.0);
@@ -358,7 +393,7 @@ double CorrespondenceTerm::point_energy(std::int32_t i, const double* u) const {
       for (int k = 0; k < 3; ++k)
         z[k] = u[3 * j + k] - u[3 * i + k] -
                (h[3 * k] * s[0] + h[3 * k + 1] * s[1] + h[3 * k + 2] * s[2]);
-      const double w = weight_[b];
+      const double w = bond_weight(b);
       if (stab_ == StabilizationKind::Silling2017) {
         springs += 0.5 * stab_scale_[i] * w / d_.bond_length(b) *
                    (z[0] * z[0] + z[1] * z[1] + z[2] * z[2]);
@@ -465,7 +500,7 @@ void CorrespondenceTerm::compute_shape_tensor(std::int32_t i) {
     const std::int32_t j = d_.bond_neighbor[b];
     const double xi[3] = {x[3 * j] - x[3 * i], x[3 * j + 1] - x[3 * i + 1],
                           x[3 * j + 2] - x[3 * i + 2]};
-    const double w = weight_[b];
+    const double w = bond_weight(b);
     for (int r = 0; r < 3; ++r)
       for (int c = 0; c < 3; ++c) k[3 * r + c] += w * xi[r] * xi[c];
     weight_sum += w;
@@ -497,7 +532,11 @@ void CorrespondenceTerm::deformation_pass(const std::int32_t* rows, std::size_t 
   const Domain::BondLengths length = d_.bond_lengths();
   std::uint8_t* intact = d_.bond_intact.data();
   const double* x = d_.x.data();
-  const double* weight = weight_.data();
+  // w V_n through the length classes into weight_class_, or per bond (load_lengths reads both).
+  const Domain::BondLengths weight =
+      weight_class_.empty()
+          ? Domain::BondLengths{nullptr, weight_.data()}
+          : Domain::BondLengths{d_.bond_length_class.data(), weight_class_.data()};
   const double sc = critical_stretch_;
 #if defined(ICEPD_CORR_AVX512)
   // 8 bonds per vector: lane k of point i always takes bonds offset[i] + k, + 8 + k, ..., and the
@@ -510,7 +549,7 @@ void CorrespondenceTerm::deformation_pass(const std::int32_t* rows, std::size_t 
     const long* const offs = offset;
     const std::int32_t* const nbr = neighbor;
     const std::uint8_t* const flags = intact;
-    const double* const wts = weight;
+    [[maybe_unused]] const Domain::BondLengths wts = weight;
     [[maybe_unused]] const Domain::BondLengths lens = length;
     const double* xu = xu_;
     const __m512d vsc = _mm512_set1_pd(sc), one = _mm512_set1_pd(1.0), zero = _mm512_setzero_pd();
@@ -552,7 +591,7 @@ void CorrespondenceTerm::deformation_pass(const std::int32_t* rows, std::size_t 
                 lost_bond_[i] = 1;
               }
         }
-        const __m512d w = UniformWeight ? uniform_w : _mm512_maskz_loadu_pd(m, wts + b);
+        const __m512d w = UniformWeight ? uniform_w : load_lengths(wts, b, m, zero);
         const __m512d w0 = _mm512_mul_pd(w, e0), w1 = _mm512_mul_pd(w, e1),
                       w2 = _mm512_mul_pd(w, e2);
         acc[0] = _mm512_mask3_fmadd_pd(w0, s0, acc[0], m);
@@ -596,7 +635,7 @@ void CorrespondenceTerm::deformation_pass(const std::int32_t* rows, std::size_t 
           lost_bond_[i] = 1;
         }
       }
-      const double w = weight[b];
+      const double w = weight.length_class ? weight.table[weight.length_class[b]] : weight.table[b];
       const double w0 = w * e0, w1 = w * e1, w2 = w * e2;
       n[0] += w0 * s0;
       n[1] += w0 * s1;
@@ -729,10 +768,19 @@ template <StabilizationKind Stab> void CorrespondenceTerm::stress_pass(double* b
     const double keep = retention_[i];
     double a[9];
     mat_mul(p, kinv, a);
+    if constexpr (Stab == StabilizationKind::Silling2017) { // padded rows (see silling_block)
+      const double k = keep * stab_scale_[i];
+      std::fill(out, out + silling_block, 0.0);
+      for (int c = 0; c < 9; ++c) {
+        out[silling_a[c]] = keep * a[c];
+        out[silling_kh[c]] = k * h[c];
+      }
+      out[silling_k] = k;
+      continue;
+    }
     for (int k = 0; k < 9; ++k) out[k] = keep * a[k];
     if constexpr (Stab != StabilizationKind::None) std::copy(h, h + 9, out + 9);
-    if constexpr (Stab == StabilizationKind::Littlewood || Stab == StabilizationKind::Silling2017)
-      out[18] = keep * stab_scale_[i];
+    if constexpr (Stab == StabilizationKind::Littlewood) out[18] = keep * stab_scale_[i];
     if constexpr (Stab == StabilizationKind::Wan2019) {
       // G C:K^-1 = G (lambda tr(K^-1) I + 2 mu K^-1), symmetric: xx yy zz yz xz xy.
       const double g = keep * stab_coefficient_, tr = lambda_ * (kinv[0] + kinv[4] + kinv[8]);
@@ -754,31 +802,30 @@ void CorrespondenceTerm::force_pass(const double* block, const double* u, double
   const std::int32_t* neighbor = d_.bond_neighbor.data();
   const std::uint8_t* intact = d_.bond_intact.data();
   const double* x = d_.x.data();
-  const double* weight = weight_.data();
+  const Domain::BondLengths weight =
+      weight_class_.empty()
+          ? Domain::BondLengths{nullptr, weight_.data()}
+          : Domain::BondLengths{d_.bond_length_class.data(), weight_class_.data()};
   [[maybe_unused]] const Domain::BondLengths length = d_.bond_lengths();
   const long bs = block_size_;
+  const auto weight_of = [&](long b) {
+    return weight.length_class ? weight.table[weight.length_class[b]] : weight.table[b];
+  };
 #if defined(ICEPD_CORR_AVX512)
-  // No stabilisation or Silling 2017: 8 bonds per vector, lanes as in deformation_pass (the
-  // per-point sums differ from the scalar order in the last bits, the same on every partition).
-  // Without stabilisation x_j arrive as 256-bit loads transposed in registers (as in the PMB
-  // kernel) and A_n as 8 unaligned 512-bit rows transposed 8 x 8, A_n[8] from the rows one
-  // value on (faster than a gather: measured). Silling 2017 also needs u_j (the full x/u row,
-  // transposed) and the 19-value block rows (two 8 x 8 transposes and a masked third).
-  if constexpr (Stab == StabilizationKind::None || Stab == StabilizationKind::Silling2017) {
-    constexpr bool Stabilised = Stab == StabilizationKind::Silling2017;
-    if (Stabilised && u != xu_source_) fill_kernel_rows(u);
-    const auto vector_pass = [&]<bool UniformWeight, bool SpringTable>() {
+  // No stabilisation: 8 bonds per vector, lanes as in deformation_pass (the per-point sums
+  // differ from the scalar order in the last bits, the same on every partition). x_j arrive as
+  // 256-bit loads transposed in registers (as in the PMB kernel) and A_n as 8 unaligned 512-bit
+  // rows transposed 8 x 8, A_n[8] from the rows one value on (faster than a gather: measured).
+  if constexpr (Stab == StabilizationKind::None) {
+    const auto vector_pass = [&]<bool UniformWeight>() {
       // Plain locals: read through the closure, every bond chunk would reload them.
       const long* const offs = offset;
       const std::int32_t* const nbr = neighbor;
       const std::uint8_t* const flags = intact;
-      const double* const wts = weight;
-      [[maybe_unused]] const Domain::BondLengths lens = length;
+      [[maybe_unused]] const Domain::BondLengths wts = weight;
       const double* const blk = block;
-      [[maybe_unused]] const double* const springs = spring_table_.data();
       const double* xu = xu_;
-      const __m512d zero = _mm512_setzero_pd(), one = _mm512_set1_pd(1.0),
-                    uniform_w = _mm512_set1_pd(uniform_weight_);
+      const __m512d zero = _mm512_setzero_pd(), uniform_w = _mm512_set1_pd(uniform_weight_);
       const __m512i pick_x = _mm512_setr_epi64(0, 4, 1, 5, 8, 12, 9, 13),
                     pick_z = _mm512_setr_epi64(2, 6, 3, 7, 10, 14, 11, 15);
       alignas(32) std::int32_t tail[8];
@@ -794,45 +841,24 @@ void CorrespondenceTerm::force_pass(const double* block, const double* u, double
           const __mmask8 m = intact_mask(flags, b, lanes.live);
           if (!m) continue;
           const std::int32_t* jp = lanes.j;
-          __m512d s0, s1, s2, e0 = zero, e1 = zero, e2 = zero, an[19];
-          if constexpr (Stabilised) {
-            __m512d row[8], col[8];
-            for (int k = 0; k < 8; ++k) row[k] = _mm512_load_pd(xu + 8 * static_cast<long>(jp[k]));
-            transpose8<0x77>(row, col);
-            s0 = _mm512_sub_pd(col[0], xi0);
-            s1 = _mm512_sub_pd(col[1], xi1);
-            s2 = _mm512_sub_pd(col[2], xi2);
-            e0 = _mm512_sub_pd(col[4], _mm512_set1_pd(pi[4]));
-            e1 = _mm512_sub_pd(col[5], _mm512_set1_pd(pi[5]));
-            e2 = _mm512_sub_pd(col[6], _mm512_set1_pd(pi[6]));
-            for (int part = 0; part < 2; ++part) {
-              for (int k = 0; k < 8; ++k) row[k] = _mm512_loadu_pd(blk + bs * jp[k] + 8 * part);
-              transpose8<0xff>(row, an + 8 * part);
-            }
-            for (int k = 0; k < 8; ++k) // the block's last 3 values (masked: no read past it)
-              row[k] = _mm512_maskz_loadu_pd(0x07, blk + bs * jp[k] + 16);
-            transpose8<0x07>(row, an + 16);
-          } else {
-            const auto pair = [&](int k) {
-              return _mm512_insertf64x4(
-                  _mm512_castpd256_pd512(_mm256_load_pd(xu + 8 * static_cast<long>(jp[k]))),
-                  _mm256_load_pd(xu + 8 * static_cast<long>(jp[k + 1])), 1);
-            };
-            const __m512d p01 = pair(0), p23 = pair(2), p45 = pair(4), p67 = pair(6);
-            const __m512d lo_a = _mm512_unpacklo_pd(p01, p23), hi_a = _mm512_unpackhi_pd(p01, p23);
-            const __m512d lo_b = _mm512_unpacklo_pd(p45, p67), hi_b = _mm512_unpackhi_pd(p45, p67);
-            s0 = _mm512_sub_pd(_mm512_permutex2var_pd(lo_a, pick_x, lo_b), xi0);
-            s1 = _mm512_sub_pd(_mm512_permutex2var_pd(hi_a, pick_x, hi_b), xi1);
-            s2 = _mm512_sub_pd(_mm512_permutex2var_pd(lo_a, pick_z, lo_b), xi2);
-            __m512d row[8];
-            for (int k = 0; k < 8; ++k)
-              row[k] = _mm512_loadu_pd(blk + 9 * static_cast<long>(jp[k]));
-            transpose8<0xff>(row, an);
-            // A_n[8]: lane 7 of the rows one value further on (cheaper than a gather here).
-            for (int k = 0; k < 8; ++k)
-              row[k] = _mm512_loadu_pd(blk + 9 * static_cast<long>(jp[k]) + 1);
-            transpose8<0x80>(row, an + 1); // its column 7 is an[8]
-          }
+          const auto pair = [&](int k) {
+            return _mm512_insertf64x4(
+                _mm512_castpd256_pd512(_mm256_load_pd(xu + 8 * static_cast<long>(jp[k]))),
+                _mm256_load_pd(xu + 8 * static_cast<long>(jp[k + 1])), 1);
+          };
+          const __m512d p01 = pair(0), p23 = pair(2), p45 = pair(4), p67 = pair(6);
+          const __m512d lo_a = _mm512_unpacklo_pd(p01, p23), hi_a = _mm512_unpackhi_pd(p01, p23);
+          const __m512d lo_b = _mm512_unpacklo_pd(p45, p67), hi_b = _mm512_unpackhi_pd(p45, p67);
+          const __m512d s0 = _mm512_sub_pd(_mm512_permutex2var_pd(lo_a, pick_x, lo_b), xi0);
+          const __m512d s1 = _mm512_sub_pd(_mm512_permutex2var_pd(hi_a, pick_x, hi_b), xi1);
+          const __m512d s2 = _mm512_sub_pd(_mm512_permutex2var_pd(lo_a, pick_z, lo_b), xi2);
+          __m512d row[8], an[9];
+          for (int k = 0; k < 8; ++k) row[k] = _mm512_loadu_pd(blk + 9 * static_cast<long>(jp[k]));
+          transpose8<0xff>(row, an);
+          // A_n[8]: lane 7 of the rows one value further on (cheaper than a gather here).
+          for (int k = 0; k < 8; ++k)
+            row[k] = _mm512_loadu_pd(blk + 9 * static_cast<long>(jp[k]) + 1);
+          transpose8<0x80>(row, an + 1); // its column 7 is an[8]
           __m512d p[9];
           for (int k = 0; k < 9; ++k) p[k] = _mm512_add_pd(_mm512_set1_pd(ai[k]), an[k]);
           const __m512d t0 =
@@ -841,56 +867,126 @@ void CorrespondenceTerm::force_pass(const double* block, const double* u, double
               _mm512_fmadd_pd(p[5], s2, _mm512_fmadd_pd(p[4], s1, _mm512_mul_pd(p[3], s0)));
           const __m512d t2 =
               _mm512_fmadd_pd(p[8], s2, _mm512_fmadd_pd(p[7], s1, _mm512_mul_pd(p[6], s0)));
-          const __m512d w = UniformWeight ? uniform_w : _mm512_maskz_loadu_pd(m, wts + b);
+          const __m512d w = UniformWeight ? uniform_w : load_lengths(wts, b, m, zero);
           f0 = _mm512_mask3_fmadd_pd(w, t0, f0, m);
           f1 = _mm512_mask3_fmadd_pd(w, t1, f1, m);
           f2 = _mm512_mask3_fmadd_pd(w, t2, f2, m);
-          if constexpr (Stabilised) {
-            // z_in = eta - H_i xi, z_ni = -eta + H_n xi; f += w/|xi| (k_i z_in - k_n z_ni).
-            const auto hs = [&](const double* h, __m512d sa, __m512d sb, __m512d sc) {
-              return _mm512_fmadd_pd(_mm512_set1_pd(h[2]), sc,
-                                     _mm512_fmadd_pd(_mm512_set1_pd(h[1]), sb,
-                                                     _mm512_mul_pd(_mm512_set1_pd(h[0]), sa)));
-            };
-            const __m512d* hn = an + 9;
-            const auto hns = [&](int r) {
-              return _mm512_fmadd_pd(
-                  hn[3 * r + 2], s2,
-                  _mm512_fmadd_pd(hn[3 * r + 1], s1, _mm512_mul_pd(hn[3 * r], s0)));
-            };
-            const __m512d zi0 = _mm512_sub_pd(e0, hs(ai + 9, s0, s1, s2));
-            const __m512d zi1 = _mm512_sub_pd(e1, hs(ai + 12, s0, s1, s2));
-            const __m512d zi2 = _mm512_sub_pd(e2, hs(ai + 15, s0, s1, s2));
-            const __m512d zn0 = _mm512_sub_pd(hns(0), e0);
-            const __m512d zn1 = _mm512_sub_pd(hns(1), e1);
-            const __m512d zn2 = _mm512_sub_pd(hns(2), e2);
-            const __m512d ki = _mm512_set1_pd(ai[18]), kn = an[18];
-            const __m512d c =
-                SpringTable
-                    ? _mm512_mask_i32gather_pd(
-                          one, m,
-                          _mm256_cvtepu8_epi32(_mm_maskz_loadu_epi8(m, lens.length_class + b)),
-                          springs, 8)
-                    : _mm512_div_pd(w, load_lengths(lens, b, m, one));
-            f0 = _mm512_mask3_fmadd_pd(c, _mm512_fmsub_pd(ki, zi0, _mm512_mul_pd(kn, zn0)), f0, m);
-            f1 = _mm512_mask3_fmadd_pd(c, _mm512_fmsub_pd(ki, zi1, _mm512_mul_pd(kn, zn1)), f1, m);
-            f2 = _mm512_mask3_fmadd_pd(c, _mm512_fmsub_pd(ki, zi2, _mm512_mul_pd(kn, zn2)), f2, m);
-          }
         }
         force[3 * i] += _mm512_reduce_add_pd(f0);
         force[3 * i + 1] += _mm512_reduce_add_pd(f1);
         force[3 * i + 2] += _mm512_reduce_add_pd(f2);
       }
     };
-    if (!spring_table_.empty())
-      vector_pass.template operator()<true, true>();
-    else if (uniform_weight_ > 0.0)
-      vector_pass.template operator()<true, false>();
+    if (uniform_weight_ > 0.0)
+      vector_pass.template operator()<true>();
     else
-      vector_pass.template operator()<false, false>();
+      vector_pass.template operator()<false>();
+    return;
+  }
+  // Silling 2017, one bond per 512-bit row, no transposes. Per bond, d = (xi, 0, eta, 0) from
+  // the padded x/u rows. With c = w/|xi|, the pair force w (A_i + A_n) xi + c (k_i z_in - k_n
+  // z_ni) expands to w A_i xi + w A_n xi + c (k_i + k_n) eta - c kH_i xi - c kH_n xi, so per point
+  //   f_i = A_i sum w xi - kH_i sum c xi + k_i sum c eta + sum (w A_n xi - c kH_n xi + c k_n eta):
+  // the own point's matrices are applied once to the sums. The neighbour sums run in bond order
+  // on row-shaped accumulators (the silling_block rows times (xi, 0, xi, 0)), reduced per point
+  // by a fixed tree: each point's force depends only on its family (partition-invariant).
+  if constexpr (Stab == StabilizationKind::Silling2017) {
+    if (u != xu_source_) fill_kernel_rows(u);
+    const auto silling_pass = [&]<bool SpringTable>() {
+      const long* const offs = offset;
+      const std::int32_t* const nbr = neighbor;
+      const std::uint8_t* const flags = intact;
+      const double* const blk = block;
+      const double* const springs = spring_table_.data();
+      const std::uint8_t* const cls = d_.bond_length_class.data();
+      const double* xu = xu_;
+      const __m512d zero = _mm512_setzero_pd();
+      for (std::int32_t i : rows_) {
+        const long end = offs[i + 1];
+        const __m512d xui = _mm512_load_pd(xu + 8 * static_cast<long>(i));
+        // a01, a2 (lanes 0-3): A_n rows times w xi; h01, a2 (lanes 4-7): kH_n rows times c xi;
+        // cd: c d; ckd: c k_n d; wd: w d.
+        __m512d a01 = zero, h01 = zero, a2 = zero, cd = zero, ckd = zero, wd = zero;
+        for (long b = offs[i]; b < end; ++b) {
+          if (!flags[b]) continue;
+          const double* an = blk + silling_block * static_cast<long>(nbr[b]);
+          const __m512d d = _mm512_sub_pd(_mm512_load_pd(xu + 8 * static_cast<long>(nbr[b])), xui);
+          const __m512d xx = _mm512_shuffle_f64x2(d, d, 0x44); // (xi, 0, xi, 0)
+          double w, c;
+          if constexpr (SpringTable) {
+            w = weight.table[cls[b]]; // classed weights (the spring table needs them)
+            c = springs[cls[b]];
+          } else {
+            w = weight_of(b);
+            c = w / length[b];
+          }
+          const __m512d vw = _mm512_set1_pd(w), vc = _mm512_set1_pd(c);
+          const __m512d wxx = _mm512_mul_pd(vw, xx), cxx = _mm512_mul_pd(vc, xx);
+          a01 = _mm512_fmadd_pd(_mm512_loadu_pd(an), wxx, a01);
+          h01 = _mm512_fmadd_pd(_mm512_loadu_pd(an + 8), cxx, h01);
+          a2 = _mm512_fmadd_pd(_mm512_loadu_pd(an + 16), _mm512_mask_blend_pd(0xf0, wxx, cxx), a2);
+          cd = _mm512_fmadd_pd(vc, d, cd);
+          ckd = _mm512_fmadd_pd(_mm512_mul_pd(vc, _mm512_set1_pd(an[silling_k])), d, ckd);
+          wd = _mm512_fmadd_pd(vw, d, wd);
+        }
+        alignas(64) double ra01[8], rh01[8], ra2[8], rcd[8], rckd[8], rwd[8];
+        _mm512_store_pd(ra01, a01);
+        _mm512_store_pd(rh01, h01);
+        _mm512_store_pd(ra2, a2);
+        _mm512_store_pd(rcd, cd);
+        _mm512_store_pd(rckd, ckd);
+        _mm512_store_pd(rwd, wd);
+        const double* ai = blk + silling_block * static_cast<long>(i);
+        const double ki = ai[silling_k];
+        const double* sw = rwd; // sum w xi (0-2)
+        const double* sc = rcd; // sum c xi (0-2), sum c eta (4-6)
+        const double neighbour[3] = {(ra01[0] + ra01[1] + ra01[2]) - (rh01[0] + rh01[1] + rh01[2]),
+                                     (ra01[4] + ra01[5] + ra01[6]) - (rh01[4] + rh01[5] + rh01[6]),
+                                     (ra2[0] + ra2[1] + ra2[2]) - (ra2[4] + ra2[5] + ra2[6])};
+        for (int r = 0; r < 3; ++r) {
+          const double* a_row = ai + silling_a[3 * r];
+          const double* kh_row = ai + silling_kh[3 * r];
+          const double own = (a_row[0] * sw[0] + a_row[1] * sw[1] + a_row[2] * sw[2]) -
+                             (kh_row[0] * sc[0] + kh_row[1] * sc[1] + kh_row[2] * sc[2]) +
+                             ki * sc[4 + r];
+          force[3 * i + r] += own + (neighbour[r] + rckd[4 + r]);
+        }
+      }
+    };
+    if (!spring_table_.empty())
+      silling_pass.template operator()<true>();
+    else
+      silling_pass.template operator()<false>();
     return;
   }
 #endif
+  if constexpr (Stab == StabilizationKind::Silling2017) { // the padded block (silling_block)
+    for (std::int32_t i : rows_) {
+      const double* ai = block + bs * i;
+      const double xi0 = x[3 * i], xi1 = x[3 * i + 1], xi2 = x[3 * i + 2];
+      const double ui0 = u[3 * i], ui1 = u[3 * i + 1], ui2 = u[3 * i + 2];
+      double f[3] = {0.0, 0.0, 0.0};
+      for (long b = offset[i]; b < offset[i + 1]; ++b) {
+        if (!intact[b]) continue;
+        const std::int32_t j = neighbor[b];
+        const double* an = block + bs * j;
+        const double s[3] = {x[3 * j] - xi0, x[3 * j + 1] - xi1, x[3 * j + 2] - xi2};
+        const double e[3] = {u[3 * j] - ui0, u[3 * j + 1] - ui1, u[3 * j + 2] - ui2};
+        const double w = weight_of(b), c = w / length[b];
+        const double kk = ai[silling_k] + an[silling_k];
+        for (int r = 0; r < 3; ++r) {
+          double a = 0.0, kh = 0.0;
+          for (int q = 0; q < 3; ++q) {
+            a += (ai[silling_a[3 * r + q]] + an[silling_a[3 * r + q]]) * s[q];
+            kh += (ai[silling_kh[3 * r + q]] + an[silling_kh[3 * r + q]]) * s[q];
+          }
+          f[r] += w * a + c * (kk * e[r] - kh); // k_i z_in - k_n z_ni
+        }
+      }
+      for (int r = 0; r < 3; ++r) force[3 * i + r] += f[r];
+    }
+    return;
+  }
   for (std::int32_t i : rows_) {
     const double* ai = block + bs * i;
     const double xi0 = x[3 * i], xi1 = x[3 * i + 1], xi2 = x[3 * i + 2];
@@ -901,7 +997,7 @@ void CorrespondenceTerm::force_pass(const double* block, const double* u, double
       const std::int32_t j = neighbor[b];
       const double* an = block + bs * j;
       const double s0 = x[3 * j] - xi0, s1 = x[3 * j + 1] - xi1, s2 = x[3 * j + 2] - xi2;
-      const double w = weight[b];
+      const double w = weight_of(b);
       f0 += w * ((ai[0] + an[0]) * s0 + (ai[1] + an[1]) * s1 + (ai[2] + an[2]) * s2);
       f1 += w * ((ai[3] + an[3]) * s0 + (ai[4] + an[4]) * s1 + (ai[5] + an[5]) * s2);
       f2 += w * ((ai[6] + an[6]) * s0 + (ai[7] + an[7]) * s1 + (ai[8] + an[8]) * s2);
@@ -916,12 +1012,7 @@ void CorrespondenceTerm::force_pass(const double* block, const double* u, double
         const double zn0 = -e0 + (hn[0] * s0 + hn[1] * s1 + hn[2] * s2);
         const double zn1 = -e1 + (hn[3] * s0 + hn[4] * s1 + hn[5] * s2);
         const double zn2 = -e2 + (hn[6] * s0 + hn[7] * s1 + hn[8] * s2);
-        if constexpr (Stab == StabilizationKind::Silling2017) {
-          const double ki = ai[18], kn = an[18], c = w / length[b];
-          f0 += c * (ki * zi0 - kn * zn0);
-          f1 += c * (ki * zi1 - kn * zn1);
-          f2 += c * (ki * zi2 - kn * zn2);
-        } else if constexpr (Stab == StabilizationKind::Littlewood) {
+        if constexpr (Stab == StabilizationKind::Littlewood) {
           // Peridigm's hourglass force: only the part along the deformed bond direction.
           const double y0 = s0 + e0, y1 = s1 + e1, y2 = s2 + e2;
           const double yy = y0 * y0 + y1 * y1 + y2 * y2;
@@ -1034,11 +1125,12 @@ double CorrespondenceTerm::stable_dt() const {
                                      2.0 * mu_ * max_symmetric_eigenvalue(kinv));
     for (long b = d_.bond_offset[i]; b < d_.bond_offset[i + 1]; ++b) {
       if (!d_.bond_intact[b]) continue;
-      moment += weight_[b] * d_.bond_length(b);
+      const double w = bond_weight(b);
+      moment += w * d_.bond_length(b);
       if (stab_ == StabilizationKind::Littlewood || stab_ == StabilizationKind::Silling2017)
-        spring += 2.0 * stab_scale_[i] * weight_[b] / d_.bond_length(b); // both ends' springs
+        spring += 2.0 * stab_scale_[i] * w / d_.bond_length(b); // both ends' springs
       else if (stab_ == StabilizationKind::Wan2019)
-        spring += 2.0 * c1_norm * weight_[b];
+        spring += 2.0 * c1_norm * w;
     }
     const double g = max_symmetric_eigenvalue(kinv) * moment;
     const double w2 = p_modulus * g * g / density_ + 2.0 * spring / density_;
@@ -1051,8 +1143,9 @@ double CorrespondenceTerm::stable_dt() const {
 
 double CorrespondenceTerm::memory_bytes() const {
   const double n = static_cast<double>(d_.n_owned), nl = static_cast<double>(d_.n_local());
-  return static_cast<double>(weight_.size()) * 8.0 + n * (9 + 9 + 6 + 1) * 8.0 + n * 2.0 +
-         nl * block_size_ * 8.0 + (failure_ == FailureKind::EquivalentStrain ? nl * 6 * 8.0 : 0.0) +
+  return static_cast<double>(weight_.size() + weight_class_.size() + spring_table_.size()) * 8.0 +
+         n * (9 + 9 + 6 + 1) * 8.0 + n * 2.0 + nl * block_size_ * 8.0 +
+         (failure_ == FailureKind::EquivalentStrain ? nl * 6 * 8.0 : 0.0) +
          8.0 * static_cast<double>(xu_storage_.size() + point_bound_.size() + cell_max_.size() +
                                    around_max_.size()) +
          4.0 * static_cast<double>(cell_of_.size());

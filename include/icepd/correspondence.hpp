@@ -88,11 +88,19 @@ private:
   const double* xu_source_ = nullptr; // the u last copied into xu_
   void fill_kernel_rows(const double* u);
   double uniform_weight_ = 0.0; // > 0: every bond of the rows has this w V_n (no weight stream)
-  // Silling 2017 with a uniform w V_n and classed lengths: w V_n / |xi| per length class (the
-  // same doubles as the per-bond division). Empty otherwise.
+  // Silling 2017 with classed weights: w V_n / |xi| per length class (the same doubles as the
+  // per-bond division). Empty otherwise.
   std::vector<double> spring_table_;
 
-  std::vector<double> weight_; // per bond: w(|xi|) V_n
+  // w(|xi|) V_n: per length class (weight_class_, indexed by Domain::bond_length_class) when the
+  // lengths are classed and every bond of the rows gives its class's double (one volume, as on a
+  // lattice); otherwise per bond (weight_), for irregular clouds. Exactly one is non-empty.
+  std::vector<double> weight_class_;
+  std::vector<double> weight_;
+  double bond_weight(long b) const {
+    return weight_class_.empty() ? weight_[static_cast<std::size_t>(b)]
+                                 : weight_class_[d_.bond_length_class[static_cast<std::size_t>(b)]];
+  }
   // Per owned point (local index).
   std::vector<double> kinv_;       // 9: K^-1 over intact bonds
   std::vector<double> grad_;       // 9: H = F - I (kept instead of F: no cancellation in E)
