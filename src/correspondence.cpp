@@ -377,6 +377,53 @@ double CorrespondenceTerm::point_energy(std::int32_t i, const double* u) const {
   const double ee =
       e[0] * e[0] + e[1] * e[1] + e[2] * e[2] + 2.0 * (e[3] * e[3] + e[4] * e[4] + e[5] * e[5]);
   double springs = 0.0;
+#if defined(ICEPD_CORR_AVX512)
+  // Silling 2017 with u in the kernel rows: 8 bonds per vector (lanes as in deformation_pass,
+  // so the sum depends only on the family), sum c |z_in|^2 times 1/2 k_i once per point.
+  if (stab_ == StabilizationKind::Silling2017 && u == xu_source_) {
+    const double* h = &grad_[9 * static_cast<std::size_t>(i)];
+    const double* xu = xu_;
+    const double* pi = xu + 8 * static_cast<long>(i);
+    const Domain::BondLengths lens = d_.bond_lengths();
+    const Domain::BondLengths wts =
+        weight_class_.empty()
+            ? Domain::BondLengths{nullptr, weight_.data()}
+            : Domain::BondLengths{d_.bond_length_class.data(), weight_class_.data()};
+    const bool table = !spring_table_.empty();
+    const __m512d zero = _mm512_setzero_pd(), one = _mm512_set1_pd(1.0);
+    __m512d hm[9];
+    for (int k = 0; k < 9; ++k) hm[k] = _mm512_set1_pd(h[k]);
+    __m512d acc = zero;
+    alignas(32) std::int32_t tail[8];
+    const long end = d_.bond_offset[i + 1];
+    for (long b = d_.bond_offset[i]; b < end; b += 8) {
+      const Lanes lanes = lanes_of(b, end, d_.bond_neighbor.data(), tail);
+      const __mmask8 m = intact_mask(d_.bond_intact.data(), b, lanes.live);
+      if (!m) continue;
+      __m512d row[8], col[8];
+      for (int k = 0; k < 8; ++k) row[k] = _mm512_load_pd(xu + 8 * static_cast<long>(lanes.j[k]));
+      transpose8<0x77>(row, col);
+      const __m512d s0 = _mm512_sub_pd(col[0], _mm512_set1_pd(pi[0])),
+                    s1 = _mm512_sub_pd(col[1], _mm512_set1_pd(pi[1])),
+                    s2 = _mm512_sub_pd(col[2], _mm512_set1_pd(pi[2]));
+      __m512d zz = zero;
+      for (int r = 0; r < 3; ++r) {
+        const __m512d hs = _mm512_fmadd_pd(
+            hm[3 * r + 2], s2, _mm512_fmadd_pd(hm[3 * r + 1], s1, _mm512_mul_pd(hm[3 * r], s0)));
+        const __m512d z = _mm512_sub_pd(_mm512_sub_pd(col[4 + r], _mm512_set1_pd(pi[4 + r])), hs);
+        zz = _mm512_fmadd_pd(z, z, zz);
+      }
+      const __m512d c =
+          table ? _mm512_mask_i32gather_pd(
+                      one, m, _mm256_cvtepu8_epi32(_mm_maskz_loadu_epi8(m, lens.length_class + b)),
+                      spring_table_.data(), 8)
+                : _mm512_div_pd(load_lengths(wts, b, m, zero), load_lengths(lens, b, m, one));
+      acc = _mm512_mask3_fmadd_pd(c, zz, acc, m);
+    }
+    springs = 0.5 * stab_scale_[i] * _mm512_reduce_add_pd(acc);
+    return (0.5 * lambda_ * tr * tr + mu_ * ee + springs) * d_.volume[i];
+  }
+#endif
   if (stab_ != StabilizationKind::None) {
     const double* h = &grad_[9 * static_cast<std::size_t>(i)];
     const double* kinv = &kinv_[9 * static_cast<std::size_t>(i)];
@@ -892,7 +939,8 @@ void CorrespondenceTerm::force_pass(const double* block, const double* u, double
   // by a fixed tree: each point's force depends only on its family (partition-invariant).
   if constexpr (Stab == StabilizationKind::Silling2017) {
     if (u != xu_source_) fill_kernel_rows(u);
-    const auto silling_pass = [&]<bool SpringTable>() {
+    // UniformWeight: w is one constant, applied to the A sums once per point.
+    const auto silling_pass = [&]<bool SpringTable, bool UniformWeight>() {
       const long* const offs = offset;
       const std::int32_t* const nbr = neighbor;
       const std::uint8_t* const flags = intact;
@@ -921,13 +969,14 @@ void CorrespondenceTerm::force_pass(const double* block, const double* u, double
             c = w / length[b];
           }
           const __m512d vw = _mm512_set1_pd(w), vc = _mm512_set1_pd(c);
-          const __m512d wxx = _mm512_mul_pd(vw, xx), cxx = _mm512_mul_pd(vc, xx);
+          const __m512d wxx = UniformWeight ? xx : _mm512_mul_pd(vw, xx),
+                        cxx = _mm512_mul_pd(vc, xx);
           a01 = _mm512_fmadd_pd(_mm512_loadu_pd(an), wxx, a01);
           h01 = _mm512_fmadd_pd(_mm512_loadu_pd(an + 8), cxx, h01);
           a2 = _mm512_fmadd_pd(_mm512_loadu_pd(an + 16), _mm512_mask_blend_pd(0xf0, wxx, cxx), a2);
           cd = _mm512_fmadd_pd(vc, d, cd);
           ckd = _mm512_fmadd_pd(_mm512_mul_pd(vc, _mm512_set1_pd(an[silling_k])), d, ckd);
-          wd = _mm512_fmadd_pd(vw, d, wd);
+          wd = UniformWeight ? _mm512_add_pd(wd, d) : _mm512_fmadd_pd(vw, d, wd);
         }
         alignas(64) double ra01[8], rh01[8], ra2[8], rcd[8], rckd[8], rwd[8];
         _mm512_store_pd(ra01, a01);
@@ -938,25 +987,29 @@ void CorrespondenceTerm::force_pass(const double* block, const double* u, double
         _mm512_store_pd(rwd, wd);
         const double* ai = blk + silling_block * static_cast<long>(i);
         const double ki = ai[silling_k];
-        const double* sw = rwd; // sum w xi (0-2)
-        const double* sc = rcd; // sum c xi (0-2), sum c eta (4-6)
-        const double neighbour[3] = {(ra01[0] + ra01[1] + ra01[2]) - (rh01[0] + rh01[1] + rh01[2]),
-                                     (ra01[4] + ra01[5] + ra01[6]) - (rh01[4] + rh01[5] + rh01[6]),
-                                     (ra2[0] + ra2[1] + ra2[2]) - (ra2[4] + ra2[5] + ra2[6])};
+        const double* sw = rwd;                                  // sum w xi (0-2)
+        const double* sc = rcd;                                  // sum c xi (0-2), sum c eta (4-6)
+        const double ws = UniformWeight ? uniform_weight_ : 1.0; // w not yet in the A sums
+        const double neighbour[3] = {
+            ws * (ra01[0] + ra01[1] + ra01[2]) - (rh01[0] + rh01[1] + rh01[2]),
+            ws * (ra01[4] + ra01[5] + ra01[6]) - (rh01[4] + rh01[5] + rh01[6]),
+            ws * (ra2[0] + ra2[1] + ra2[2]) - (ra2[4] + ra2[5] + ra2[6])};
         for (int r = 0; r < 3; ++r) {
           const double* a_row = ai + silling_a[3 * r];
           const double* kh_row = ai + silling_kh[3 * r];
-          const double own = (a_row[0] * sw[0] + a_row[1] * sw[1] + a_row[2] * sw[2]) -
+          const double own = ws * (a_row[0] * sw[0] + a_row[1] * sw[1] + a_row[2] * sw[2]) -
                              (kh_row[0] * sc[0] + kh_row[1] * sc[1] + kh_row[2] * sc[2]) +
                              ki * sc[4 + r];
           force[3 * i + r] += own + (neighbour[r] + rckd[4 + r]);
         }
       }
     };
-    if (!spring_table_.empty())
-      silling_pass.template operator()<true>();
+    if (!spring_table_.empty() && uniform_weight_ > 0.0)
+      silling_pass.template operator()<true, true>();
+    else if (!spring_table_.empty())
+      silling_pass.template operator()<true, false>();
     else
-      silling_pass.template operator()<false>();
+      silling_pass.template operator()<false, false>();
     return;
   }
 #endif
