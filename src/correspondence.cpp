@@ -290,7 +290,21 @@ CorrespondenceTerm::CorrespondenceTerm(const Scene& scene, Domain& domain, std::
   lost_rows_.reserve(rows_.size());
   for (std::int32_t i : rows_) compute_shape_tensor(i);
 
-  block_vec_ = d_.make_ghosted(block_size_);
+  if (stab_ == StabilizationKind::Silling2017) {
+    // The kernel's 192-byte rows on 64-byte boundaries: PETSc's own array starts 16 bytes past
+    // one (measured), and every row load would straddle two cache lines.
+    const std::size_t values =
+        static_cast<std::size_t>(block_size_) * static_cast<std::size_t>(d_.n_owned + d_.n_ghost);
+    block_storage_.assign(values + 8, 0.0);
+    const auto misalign = reinterpret_cast<std::uintptr_t>(block_storage_.data()) % 64;
+    double* aligned = block_storage_.data() + (misalign ? (64 - misalign) / sizeof(double) : 0);
+    check(VecCreateGhostBlockWithArray(
+              d_.comm, block_size_, static_cast<PetscInt>(block_size_ * d_.n_owned), PETSC_DECIDE,
+              static_cast<PetscInt>(d_.n_ghost), d_.ghost_points().data(), aligned, &block_vec_),
+          "VecCreateGhostBlockWithArray");
+  } else {
+    block_vec_ = d_.make_ghosted(block_size_);
+  }
   check(VecSet(block_vec_, 0.0), "VecSet");
   if (failure_ == FailureKind::EquivalentStrain) {
     strain_vec_ = d_.make_ghosted(6);

@@ -123,8 +123,9 @@ private:
   int cells_[3] = {0, 0, 0};
   std::vector<double> point_bound_, cell_max_, around_max_;
 
-  Vec block_vec_ = nullptr;  // ghosted, block_size_ per point: A (+ H, stabilisation data)
-  Vec strain_vec_ = nullptr; // ghosted, 6 per point: E (equivalent-strain failure only)
+  std::vector<double> block_storage_; // Silling 2017: block_vec_'s array (64-byte aligned rows)
+  Vec block_vec_ = nullptr;           // ghosted, block_size_ per point: A (+ H, stabilisation data)
+  Vec strain_vec_ = nullptr;          // ghosted, 6 per point: E (equivalent-strain failure only)
 };
 
 } // namespace icepd
