@@ -1,6 +1,7 @@
 #include "icepd/correspondence.hpp"
 
 #include "icepd/rank_values.hpp"
+#include "icepd/simd.hpp"
 
 #include <algorithm>
 #include <cmath>
@@ -887,8 +888,6 @@ void CorrespondenceTerm::force_pass(const double* block, const double* u, double
       const double* const blk = block;
       const double* xu = xu_;
       const __m512d zero = _mm512_setzero_pd(), uniform_w = _mm512_set1_pd(uniform_weight_);
-      const __m512i pick_x = _mm512_setr_epi64(0, 4, 1, 5, 8, 12, 9, 13),
-                    pick_z = _mm512_setr_epi64(2, 6, 3, 7, 10, 14, 11, 15);
       alignas(32) std::int32_t tail[8];
       for (std::int32_t i : rows_) {
         const double* ai = blk + bs * i;
@@ -902,17 +901,9 @@ void CorrespondenceTerm::force_pass(const double* block, const double* u, double
           const __mmask8 m = intact_mask(flags, b, lanes.live);
           if (!m) continue;
           const std::int32_t* jp = lanes.j;
-          const auto pair = [&](int k) {
-            return _mm512_insertf64x4(
-                _mm512_castpd256_pd512(_mm256_load_pd(xu + 8 * static_cast<long>(jp[k]))),
-                _mm256_load_pd(xu + 8 * static_cast<long>(jp[k + 1])), 1);
-          };
-          const __m512d p01 = pair(0), p23 = pair(2), p45 = pair(4), p67 = pair(6);
-          const __m512d lo_a = _mm512_unpacklo_pd(p01, p23), hi_a = _mm512_unpackhi_pd(p01, p23);
-          const __m512d lo_b = _mm512_unpacklo_pd(p45, p67), hi_b = _mm512_unpackhi_pd(p45, p67);
-          const __m512d s0 = _mm512_sub_pd(_mm512_permutex2var_pd(lo_a, pick_x, lo_b), xi0);
-          const __m512d s1 = _mm512_sub_pd(_mm512_permutex2var_pd(hi_a, pick_x, hi_b), xi1);
-          const __m512d s2 = _mm512_sub_pd(_mm512_permutex2var_pd(lo_a, pick_z, lo_b), xi2);
+          const simd::Rows4 xj = simd::load_rows4(xu, 8, jp);
+          const __m512d s0 = _mm512_sub_pd(xj.x, xi0), s1 = _mm512_sub_pd(xj.y, xi1),
+                        s2 = _mm512_sub_pd(xj.z, xi2);
           __m512d row[8], an[9];
           for (int k = 0; k < 8; ++k) row[k] = _mm512_loadu_pd(blk + 9 * static_cast<long>(jp[k]));
           transpose8<0xff>(row, an);

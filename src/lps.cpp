@@ -1,6 +1,7 @@
 #include "icepd/lps.hpp"
 
 #include "icepd/rank_values.hpp"
+#include "icepd/simd.hpp"
 
 #include <algorithm>
 #include <cmath>
@@ -199,8 +200,6 @@ inline LaneBonds load_bonds(long b, long end, const std::int32_t* neighbor,
                             const std::uint8_t* intact, const std::uint8_t* length_class,
                             const double* length_table, const double* y, __m512d yi0, __m512d yi1,
                             __m512d yi2) {
-  const __m512i pick_x = _mm512_setr_epi64(0, 4, 1, 5, 8, 12, 9, 13),
-                pick_z = _mm512_setr_epi64(2, 6, 3, 7, 10, 14, 11, 15);
   LaneBonds l;
   const long left = end - b;
   l.live = left >= 8 ? __mmask8(0xff) : __mmask8((1u << left) - 1u);
@@ -214,18 +213,11 @@ inline LaneBonds load_bonds(long b, long end, const std::int32_t* neighbor,
                        _mm256_maskz_loadu_epi32(l.live, neighbor + b));
     jp = tail;
   }
-  const auto pair = [&](int k) {
-    return _mm512_insertf64x4(_mm512_castpd256_pd512(_mm256_load_pd(y + 4 * jp[k])),
-                              _mm256_load_pd(y + 4 * jp[k + 1]), 1);
-  };
-  const __m512d p01 = pair(0), p23 = pair(2), p45 = pair(4), p67 = pair(6);
-  // lo = [x0 x2 z0 z2 x1 x3 z1 z3] (and 4..7), hi = the same with y and the 4th slot.
-  const __m512d lo_a = _mm512_unpacklo_pd(p01, p23), hi_a = _mm512_unpackhi_pd(p01, p23);
-  const __m512d lo_b = _mm512_unpacklo_pd(p45, p67), hi_b = _mm512_unpackhi_pd(p45, p67);
-  l.d0 = _mm512_sub_pd(_mm512_permutex2var_pd(lo_a, pick_x, lo_b), yi0);
-  l.d1 = _mm512_sub_pd(_mm512_permutex2var_pd(hi_a, pick_x, hi_b), yi1);
-  l.d2 = _mm512_sub_pd(_mm512_permutex2var_pd(lo_a, pick_z, lo_b), yi2);
-  l.dj = _mm512_permutex2var_pd(hi_a, pick_z, hi_b);
+  const simd::Rows4 yj = simd::load_rows4(y, 4, jp);
+  l.d0 = _mm512_sub_pd(yj.x, yi0);
+  l.d1 = _mm512_sub_pd(yj.y, yi1);
+  l.d2 = _mm512_sub_pd(yj.z, yi2);
+  l.dj = yj.w;
   // The class array is padded: 8 bytes are always readable.
   l.cls = _mm256_cvtepu8_epi32(_mm_loadl_epi64(reinterpret_cast<const __m128i*>(length_class + b)));
   l.len = _mm512_i32gather_pd(l.cls, length_table, 8);

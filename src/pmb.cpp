@@ -1,6 +1,7 @@
 #include "icepd/pmb.hpp"
 
 #include "icepd/rank_values.hpp"
+#include "icepd/simd.hpp"
 
 #include <algorithm>
 #include <cmath>
@@ -117,8 +118,6 @@ double pmb_pass_avx512(const std::int32_t* rows, std::size_t nrows, const long* 
   const __m512d vc = _mm512_set1_pd(c), vsc = _mm512_set1_pd(sc), zero = _mm512_setzero_pd(),
                 one = _mm512_set1_pd(1.0), quarter_c = _mm512_set1_pd(0.25 * c);
   const __m512d uniform_v = _mm512_set1_pd(UniformVolume ? volume[0] : 1.0);
-  const __m512i pick_x = _mm512_setr_epi64(0, 4, 1, 5, 8, 12, 9, 13),
-                pick_z = _mm512_setr_epi64(2, 6, 3, 7, 10, 14, 11, 15);
   double energy = 0.0;
   for (std::size_t r = 0; r < nrows; ++r) {
     const std::int32_t i = rows[r];
@@ -140,17 +139,9 @@ double pmb_pass_avx512(const std::int32_t* rows, std::size_t nrows, const long* 
                            _mm256_maskz_loadu_epi32(live, neighbor + b));
         jp = tail;
       }
-      const auto pair = [&](int k) {
-        return _mm512_insertf64x4(_mm512_castpd256_pd512(_mm256_load_pd(y + 4 * jp[k])),
-                                  _mm256_load_pd(y + 4 * jp[k + 1]), 1);
-      };
-      const __m512d p01 = pair(0), p23 = pair(2), p45 = pair(4), p67 = pair(6);
-      // lo = [x0 x2 z0 z2 x1 x3 z1 z3] (and 4..7), hi = the same with y and the pad.
-      const __m512d lo_a = _mm512_unpacklo_pd(p01, p23), hi_a = _mm512_unpackhi_pd(p01, p23);
-      const __m512d lo_b = _mm512_unpacklo_pd(p45, p67), hi_b = _mm512_unpackhi_pd(p45, p67);
-      const __m512d e0 = _mm512_sub_pd(_mm512_permutex2var_pd(lo_a, pick_x, lo_b), yi0);
-      const __m512d e1 = _mm512_sub_pd(_mm512_permutex2var_pd(hi_a, pick_x, hi_b), yi1);
-      const __m512d e2 = _mm512_sub_pd(_mm512_permutex2var_pd(lo_a, pick_z, lo_b), yi2);
+      const simd::Rows4 yj = simd::load_rows4(y, 4, jp);
+      const __m512d e0 = _mm512_sub_pd(yj.x, yi0), e1 = _mm512_sub_pd(yj.y, yi1),
+                    e2 = _mm512_sub_pd(yj.z, yi2);
       __m512d len;
       if constexpr (Classed) // the class array is padded: 8 bytes are always readable
         len = _mm512_mask_i32gather_pd(one, m,
