@@ -470,15 +470,17 @@ void LpsTerm::energy_density(std::vector<double>& owned) const {
   const BondWeights weight_volume = bond_weights(d_, weight_volume_class_, weight_volume_);
   for (std::int32_t i : rows_) {
     const double* yi = &y_[4 * i];
+    const double third_theta = theta_[i] / 3.0;
     double w = 0.0;
     for (long b = d_.bond_offset[i]; b < d_.bond_offset[i + 1]; ++b) {
       if (!d_.bond_intact[b]) continue;
       const double* yj = &y_[4 * d_.bond_neighbor[b]];
       const double d0 = yj[0] - yi[0], d1 = yj[1] - yi[1], d2 = yj[2] - yi[2];
+      // The force pass's energy arithmetic, FMA for FMA, so the two agree on any build.
       const double len = d_.bond_length(b);
-      const double e = std::sqrt(d0 * d0 + d1 * d1 + d2 * d2) - len;
-      const double ed = e - theta_[i] / 3.0 * len;
-      w += weight_volume[b] * ed * ed;
+      const double e = std::sqrt(std::fma(d2, d2, std::fma(d0, d0, d1 * d1))) - len;
+      const double ed = std::fma(-third_theta, len, e);
+      w = std::fma(weight_volume[b] * ed, ed, w);
     }
     owned[i] = 0.5 * k_ * theta_[i] * theta_[i] + 0.5 * shear_coef_[i] * w;
   }
