@@ -256,6 +256,16 @@ std::vector<double> Domain::natural_block(const double* owned, int bs) {
   return out;
 }
 
+void Domain::padded_positions(const double* u, double* y4) const {
+  const long n = n_local();
+  for (long k = 0; k < n; ++k) {
+    y4[4 * k] = x[3 * k] + u[3 * k];
+    y4[4 * k + 1] = x[3 * k + 1] + u[3 * k + 1];
+    y4[4 * k + 2] = x[3 * k + 2] + u[3 * k + 2];
+    y4[4 * k + 3] = 0.0;
+  }
+}
+
 std::vector<double> Domain::owned_from_natural(const std::vector<double>& natural, int bs) {
   Vec g = make_global(bs);
   from_natural(natural.data(), bs, g);

@@ -488,14 +488,8 @@ void LpsTerm::energy_density(std::vector<double>& owned) const {
 
 void LpsTerm::add_forces(ForceInput& in) {
   // Current positions once per pass, 4 per point (the 4th slot takes D after the theta exchange).
-  const long n_local = d_.n_local();
-  const double* x = d_.x.data();
+  d_.padded_positions(in.u, y_);
   double* y = y_;
-  for (long k = 0; k < n_local; ++k) {
-    y[4 * k] = x[3 * k] + in.u[3 * k];
-    y[4 * k + 1] = x[3 * k + 1] + in.u[3 * k + 1];
-    y[4 * k + 2] = x[3 * k + 2] + in.u[3 * k + 2];
-  }
 
   const std::size_t nrows = rows_.size();
   BreakBook<BreakScratch> book{d_.volume.data(), shear_coef_.data(), k_, break_scratch_.data(),
@@ -523,7 +517,7 @@ void LpsTerm::add_forces(ForceInput& in) {
   dissipated_ += book.dissipated;
   exchange_to_ghosts(theta_ghosted_, theta_, d_.n_owned);
   const double c = 3.0 * k_ - 5.0 * mu_;
-  for (long p = 0; p < n_local; ++p) y[4 * p + 3] = dil_coef_[p] = c * theta_[p] * inv_m_[p];
+  for (long p = 0; p < d_.n_local(); ++p) y[4 * p + 3] = dil_coef_[p] = c * theta_[p] * inv_m_[p];
 
   const auto run = [&]<bool E>() {
     return force_pass<E>(rows_.data(), nrows, d_.bond_offset.data(), d_.bond_neighbor.data(),

@@ -198,15 +198,8 @@ double pmb_pass_avx512(const std::int32_t* rows, std::size_t nrows, const long* 
 void PmbTerm::add_forces(ForceInput& in) {
   // Current positions once per pass (x, y, z, 0 per point, 32-byte aligned): the bond loop
   // then loads one 256-bit vector per neighbour.
-  const long n = d_.n_local();
-  const double* x = d_.x.data();
+  d_.padded_positions(in.u, y4_);
   double* y = y4_;
-  for (long k = 0; k < n; ++k) {
-    y[4 * k] = x[3 * k] + in.u[3 * k];
-    y[4 * k + 1] = x[3 * k + 1] + in.u[3 * k + 1];
-    y[4 * k + 2] = x[3 * k + 2] + in.u[3 * k + 2];
-    y[4 * k + 3] = 0.0;
-  }
 
   const auto run = [&]<bool F, bool E>() {
 #if defined(__AVX512F__) && defined(__AVX512BW__) && defined(__AVX512VL__)

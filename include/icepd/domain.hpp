@@ -80,6 +80,9 @@ public:
 
   // Vec with block size bs, n_owned blocks here, ghosts for this rank's ghost points.
   Vec make_ghosted(int bs) const;
+  // Current positions x + u of every local point as padded rows (x, y, z, 0): the layout the
+  // vector bond kernels load with one 256-bit read per neighbour. y4 holds 4 * n_local().
+  void padded_positions(const double* u, double* y4) const;
   // Plain (unghosted) Vec with the same parallel layout.
   Vec make_global(int bs) const;
   // Natural (scene-id) order block of this rank, for output and checkpoints.
