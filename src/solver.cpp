@@ -13,8 +13,10 @@
 #include <chrono>
 #include <cmath>
 #include <cstdio>
+#include <cstring>
 #include <exception>
 #include <filesystem>
+#include <functional>
 #include <iomanip>
 #include <limits>
 #include <ostream>
@@ -196,6 +198,7 @@ Solver::~Solver() {
   ISDestroy(&is_u_);
   ISDestroy(&is_v_);
   VecDestroy(&u_ghost_);
+  VecDestroy(&sampled_u_);
   VecDestroy(&X_);
 }
 
@@ -358,6 +361,59 @@ void Solver::set_initial_state() {
 }
 
 void Solver::compute_acceleration(double time, Vec q, Vec accel, bool want_energy) {
+  if (pending_sample_ && !at_sampled_state(q)) finish_sample();
+  const bool completes_sample = static_cast<bool>(pending_sample_);
+  evaluate(time, q, accel, want_energy || completes_sample);
+  if (completes_sample) {
+    const std::function<void()> complete = std::move(pending_sample_);
+    pending_sample_ = nullptr;
+    complete();
+  }
+}
+
+void Solver::defer_sample(double time, std::function<void()> complete) {
+  finish_sample(); // at most one waits
+  Vec u;
+  check(VecGetSubVector(X_, is_u_, &u), "VecGetSubVector");
+  if (!sampled_u_) check(VecDuplicate(u, &sampled_u_), "VecDuplicate");
+  check(VecCopy(u, sampled_u_), "VecCopy");
+  check(VecRestoreSubVector(X_, is_u_, &u), "VecRestoreSubVector");
+  sampled_time_ = time;
+  pending_sample_ = std::move(complete);
+}
+
+bool Solver::at_sampled_state(Vec q) const {
+  const PetscScalar *a = nullptr, *b = nullptr;
+  PetscInt na = 0, nb = 0;
+  check(VecGetLocalSize(q, &na), "VecGetLocalSize");
+  check(VecGetLocalSize(sampled_u_, &nb), "VecGetLocalSize");
+  int same = na == nb ? 1 : 0;
+  if (same) {
+    check(VecGetArrayRead(q, &a), "VecGetArrayRead");
+    check(VecGetArrayRead(sampled_u_, &b), "VecGetArrayRead");
+    // Bitwise: the evaluation must be of the very state the sample read.
+    same = std::memcmp(a, b, sizeof(PetscScalar) * static_cast<std::size_t>(na)) == 0 ? 1 : 0;
+    check(VecRestoreArrayRead(sampled_u_, &b), "VecRestoreArrayRead");
+    check(VecRestoreArrayRead(q, &a), "VecRestoreArrayRead");
+  }
+  int all = 0;
+  MPI_Allreduce(&same, &all, 1, MPI_INT, MPI_MIN, comm_); // every rank takes the same path
+  return all == 1;
+}
+
+void Solver::finish_sample() {
+  if (!pending_sample_) return;
+  Vec scratch;
+  check(VecDuplicate(sampled_u_, &scratch), "VecDuplicate");
+  evaluate(sampled_time_, sampled_u_, scratch, true);
+  --force_evaluations; // a diagnostic evaluation, not a step's
+  check(VecDestroy(&scratch), "VecDestroy");
+  const std::function<void()> complete = std::move(pending_sample_);
+  pending_sample_ = nullptr;
+  complete();
+}
+
+void Solver::evaluate(double time, Vec q, Vec accel, bool want_energy) {
   check(VecCopy(q, u_ghost_), "VecCopy");
   check(VecGhostUpdateBegin(u_ghost_, INSERT_VALUES, SCATTER_FORWARD), "VecGhostUpdateBegin");
   check(VecGhostUpdateEnd(u_ghost_, INSERT_VALUES, SCATTER_FORWARD), "VecGhostUpdateEnd");
@@ -445,7 +501,7 @@ double Solver::strain_energy() {
   check(VecDuplicate(q, &scratch), "VecDuplicate");
   double t = 0.0;
   check(TSGetTime(ts_, &t), "TSGetTime");
-  compute_acceleration(t, q, scratch, true);
+  evaluate(t, q, scratch, true);
   --force_evaluations; // a diagnostic evaluation, not a step's
   check(VecDestroy(&scratch), "VecDestroy");
   check(VecRestoreSubVector(X_, is_u_, &q), "VecRestoreSubVector");
@@ -534,8 +590,25 @@ struct RunMonitor {
   long first_step = 0;
   bool quiet = false;
 
-  void sample(long step, double time);
-  void snapshot(long step, double time);
+  struct SampleAtState { // a history row's values read at its step
+    double time = 0.0, kinetic = 0.0, prescribed_kinetic_local = 0.0;
+    long step = 0;
+    std::vector<double> rigid_sums; // 4 per rigid body: sum of u (3), points
+  };
+  struct SnapshotAtState { // a field snapshot's state fields (u, v) read at its step
+    double time = 0.0;
+    long step = 0;
+    std::vector<std::vector<double>> state_fields; // natural order, as listed in output.fields
+  };
+  // A history sample and/or field snapshot after a step (Solver::defer_sample).
+  // final: the run's last output, completed now (no step follows).
+  void observe(long step, double time, bool sample_due, bool snapshot_due, bool final = false);
+  long evaluated_step = -1; // the step whose state observe() last evaluated itself
+  SampleAtState read_sample(long step, double time);
+  void complete(const SampleAtState& at); // after an evaluation at that state with energies
+  SnapshotAtState read_snapshot(long step, double time);
+  void write_snapshot(const SnapshotAtState& shot); // after that evaluation (stress, damage)
+  void snapshot(long step, double time);            // now, from the last evaluation
   void progress(long step, double time, bool force);
 };
 
@@ -546,9 +619,8 @@ PetscErrorCode monitor_cb(TS, PetscInt step, PetscReal time, Vec, void* ctx) {
   try {
     if (m->guard) m->guard->check(step, time);
     const OutputSettings& o = m->s->scene().output;
-    if (m->history && step % o.history_every == 0) m->sample(step, time);
-    if (m->fields && o.fields_every > 0 && step % o.fields_every == 0 && step > 0)
-      m->snapshot(step, time);
+    m->observe(step, time, m->history && step % o.history_every == 0,
+               m->fields && o.fields_every > 0 && step % o.fields_every == 0 && step > 0);
     m->progress(step, time, false);
   } catch (const StabilityError&) {
     // The guard keeps the message; run() writes diagnostics and reports it. No PETSc error
@@ -564,27 +636,72 @@ PetscErrorCode monitor_cb(TS, PetscInt step, PetscReal time, Vec, void* ctx) {
 
 } // namespace
 
-void RunMonitor::sample(long step, double time) {
-  const Scene& sc = s->scene();
+void RunMonitor::observe(long step, double time, bool sample_due, bool snapshot_due, bool final) {
+  if (!sample_due && !snapshot_due) return;
+  // What the outputs read from the state after this step now; the rest (energies, broken
+  // bonds, contact, body forces, stress) from a force evaluation at this state: the next
+  // step's first one if it is at this state (symplectic Euler, RK), else one of its own.
+  SampleAtState at;
+  if (sample_due) at = read_sample(step, time);
+  SnapshotAtState shot;
+  if (snapshot_due) shot = read_snapshot(step, time);
+  PetscInt max_steps = 0;
+  TSGetMaxSteps(s->ts_, &max_steps);
+  auto complete_all = [this, sample_due, snapshot_due, at = std::move(at), shot = std::move(shot)] {
+    if (sample_due) complete(at);
+    if (snapshot_due) write_snapshot(shot);
+  };
+  if (!final && step < max_steps) {
+    s->defer_sample(time, std::move(complete_all));
+  } else {
+    if (evaluated_step != step) s->strain_energy(); // an evaluation of its own
+    evaluated_step = step;
+    complete_all();
+  }
+}
+
+RunMonitor::SampleAtState RunMonitor::read_sample(long step, double time) {
   Domain& d = s->domain();
-  std::vector<double> scalars;
-  scalars.push_back(time);
-  scalars.push_back(static_cast<double>(step));
-  scalars.push_back(s->kinetic_energy());
-  scalars.push_back(s->strain_energy());
+  SampleAtState at;
+  at.time = time;
+  at.step = step;
+  at.kinetic = s->kinetic_energy();
+  at.prescribed_kinetic_local = s->ledger_->local_prescribed_kinetic(s->velocity());
+  s->restore_state();
+  // Rigid body displacement: all its points move together; average the owners' values.
+  std::vector<double> sum(4 * rigid_bodies.size(), 0.0);
+  at.rigid_sums.assign(sum.size(), 0.0);
+  const double* u = s->displacement();
+  for (long i = 0; i < d.n_owned; ++i)
+    for (std::size_t r = 0; r < rigid_bodies.size(); ++r)
+      if (d.body[i] == rigid_bodies[r]) {
+        for (int c = 0; c < 3; ++c) sum[4 * r + c] += u[3 * i + c];
+        sum[4 * r + 3] += 1.0;
+      }
+  s->restore_state();
+  MPI_Allreduce(sum.data(), at.rigid_sums.data(), static_cast<int>(sum.size()), MPI_DOUBLE, MPI_SUM,
+                d.comm);
+  return at;
+}
+
+void RunMonitor::complete(const SampleAtState& at) {
+  Domain& d = s->domain();
+  std::vector<double> scalars{at.time, static_cast<double>(at.step), at.kinetic};
+  double strain = 0.0;
+  MPI_Allreduce(&s->last_energy, &strain, 1, MPI_DOUBLE, MPI_SUM, d.comm);
+  scalars.push_back(strain);
   long broken_local = 0, broken = 0;
   for (std::uint8_t b : d.bond_intact) broken_local += b ? 0 : 1;
   MPI_Allreduce(&broken_local, &broken, 1, MPI_LONG, MPI_SUM, d.comm);
   const long bonds = d.global_bonds();
   scalars.push_back(bonds > 0 ? static_cast<double>(broken) / static_cast<double>(bonds) : 0.0);
-  if (contact) { // after strain_energy(): its evaluation is the contact energy of this state
+  if (contact) { // after the evaluation: its contact energy is of this state
     scalars.push_back(contact->contact_energy());
     scalars.push_back(contact->external_work());
   }
-  { // Energy balance (src/stability.cpp), after strain_energy(): contact energy is current.
-    const EnergyLedger::Balance b = s->ledger_->balance(s->velocity(), scalars[2], scalars[3],
-                                                        contact ? scalars[5] : 0.0, s->terms_);
-    s->restore_state();
+  { // Energy balance (src/stability.cpp), after the evaluation: contact energy is current.
+    const EnergyLedger::Balance b = s->ledger_->balance(
+        at.prescribed_kinetic_local, scalars[2], scalars[3], contact ? scalars[5] : 0.0, s->terms_);
     scalars.insert(scalars.end(), {b.external_work, b.dissipated, b.error});
   }
   if (!correspondence.empty()) { // points with a singular K, after this state's evaluation
@@ -594,40 +711,56 @@ void RunMonitor::sample(long step, double time) {
   }
   std::vector<double> vectors;
   const std::vector<double> force = s->body_forces();
-  // Rigid body displacement: all its points move together; average the owners' values.
-  std::vector<double> sum(4 * rigid_bodies.size(), 0.0), tot(sum.size(), 0.0);
-  const double* u = s->displacement();
-  for (long i = 0; i < d.n_owned; ++i)
-    for (std::size_t r = 0; r < rigid_bodies.size(); ++r)
-      if (d.body[i] == rigid_bodies[r]) {
-        for (int c = 0; c < 3; ++c) sum[4 * r + c] += u[3 * i + c];
-        sum[4 * r + 3] += 1.0;
-      }
-  s->restore_state();
-  MPI_Allreduce(sum.data(), tot.data(), static_cast<int>(sum.size()), MPI_DOUBLE, MPI_SUM, d.comm);
   for (std::size_t r = 0; r < rigid_bodies.size(); ++r)
     for (int c = 0; c < 3; ++c) vectors.push_back(force[3 * rigid_bodies[r] + c]);
   for (std::size_t r = 0; r < rigid_bodies.size(); ++r)
     for (int c = 0; c < 3; ++c)
-      vectors.push_back(rigid_centroid[3 * r + c] + tot[4 * r + c] / std::max(1.0, tot[4 * r + 3]));
-  (void)sc;
+      vectors.push_back(rigid_centroid[3 * r + c] +
+                        at.rigid_sums[4 * r + c] / std::max(1.0, at.rigid_sums[4 * r + 3]));
   history->append(scalars, vectors);
 }
 
-void RunMonitor::snapshot(long step, double time) {
+namespace {
+bool is_state_field(const std::string& name) {
+  return name == "displacement" || name == "velocity";
+}
+} // namespace
+
+RunMonitor::SnapshotAtState RunMonitor::read_snapshot(long step, double time) {
+  SnapshotAtState shot;
+  shot.step = step;
+  shot.time = time;
+  for (const std::string& name : s->scene().output.fields)
+    if (is_state_field(name)) {
+      std::vector<double> values;
+      s->local_field(name, values);
+      shot.state_fields.push_back(s->domain().natural_block(values.data(), 3));
+    }
+  return shot;
+}
+
+void RunMonitor::write_snapshot(const SnapshotAtState& shot) {
   Domain& d = s->domain();
   std::vector<FieldBlock> blocks;
   std::vector<std::vector<double>> natural; // keeps the blocks' data alive until written
   natural.reserve(s->scene().output.fields.size());
+  std::size_t next_state_field = 0;
   for (const std::string& name : s->scene().output.fields) {
     if (name == "body") continue; // written once with the positions
+    if (is_state_field(name)) {
+      blocks.push_back({name, 3, shot.state_fields[next_state_field++].data()});
+      continue;
+    }
     std::vector<double> values;
     s->local_field(name, values);
-    const int comps = (name == "displacement" || name == "velocity") ? 3 : 1;
-    natural.push_back(d.natural_block(values.data(), comps));
-    blocks.push_back({name, comps, natural.back().data()});
+    natural.push_back(d.natural_block(values.data(), 1));
+    blocks.push_back({name, 1, natural.back().data()});
   }
-  fields->write_snapshot(step, time, blocks);
+  fields->write_snapshot(shot.step, shot.time, blocks);
+}
+
+void RunMonitor::snapshot(long step, double time) {
+  write_snapshot(read_snapshot(step, time));
 }
 
 void RunMonitor::progress(long step, double time, bool force) {
@@ -752,8 +885,10 @@ RunResult Solver::run(const RunOptions& options) {
   std::exception_ptr failure;
   try {
     advance(planned_steps_ - step0);
+    finish_sample(); // a sample after the last step the TS took (e.g. stopped by a signal)
   } catch (...) {
     failure = std::current_exception();
+    pending_sample_ = nullptr; // an evaluation failed: its sample is not completed
   }
   const double wall = MPI_Wtime() - t0;
   // CPU time of the stepping loop on the busiest rank: what a loaded, shared box still
@@ -792,7 +927,7 @@ RunResult Solver::run(const RunOptions& options) {
     }
     mon.guard->write_report(dir, diagnostic);
   }
-  if (mon.fields && !failure && !interrupted) mon.snapshot(steps, time);
+  if (mon.fields && !failure && !interrupted) mon.observe(steps, time, false, true, true);
   if (mon.history) mon.history->flush();
   mon.progress(steps, time, true);
   if (failure) std::rethrow_exception(failure);

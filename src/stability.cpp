@@ -173,10 +173,10 @@ double EnergyLedger::relative_error(double energy, double initial, double work, 
   return std::abs(energy - initial - work + dissipated) / scale;
 }
 
-EnergyLedger::Balance EnergyLedger::balance(const double* v, double kinetic, double strain,
-                                            double contact,
+EnergyLedger::Balance EnergyLedger::balance(double prescribed_kinetic_local, double kinetic,
+                                            double strain, double contact,
                                             const std::vector<std::unique_ptr<ForceTerm>>& terms) {
-  double local[3] = {local_prescribed_kinetic(v), work_local_, local_dissipated(terms)};
+  double local[3] = {prescribed_kinetic_local, work_local_, local_dissipated(terms)};
   double total[3] = {0, 0, 0};
   MPI_Allreduce(local, total, 3, MPI_DOUBLE, MPI_SUM, d_.comm);
   const double energy = kinetic + strain + contact;

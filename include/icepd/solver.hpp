@@ -11,6 +11,7 @@
 
 #include <petscts.h>
 
+#include <functional>
 #include <iosfwd>
 #include <map>
 #include <memory>
@@ -85,7 +86,8 @@ public:
   // Force on each rigid body from the last force evaluation (N, 3 per body), reduced.
   std::vector<double> body_forces() const;
 
-  // RHS pieces (public for the PETSc callbacks).
+  // RHS pieces (public for the PETSc callbacks). If a history sample is waiting
+  // (defer_sample), this evaluation also computes the energies and then completes it.
   void compute_acceleration(double time, Vec q, Vec accel, bool want_energy);
   long force_evaluations = 0;
   double last_energy = 0.0;
@@ -93,6 +95,22 @@ public:
   EnergyLedger& energy_ledger() { return *ledger_; }
 
 private:
+  // The force evaluation itself (compute_acceleration without the deferred sample).
+  void evaluate(double time, Vec q, Vec accel, bool want_energy);
+  // History samples and field snapshots without an extra force evaluation (run()): output
+  // taken after step n saves its state's u and lets the first evaluation of step n + 1, which
+  // with symplectic Euler (or RK) is at exactly that u, supply the energies, broken bonds,
+  // contact, body forces and stress. If the next evaluation is at another u (velocity Verlet
+  // drifts first), or none comes (end of the run), finish_sample() evaluates the saved u
+  // itself first, as every sample did before. Either way the trajectory does not depend on
+  // how often the run samples.
+  void defer_sample(double time, std::function<void()> complete);
+  bool at_sampled_state(Vec q) const; // collective
+  void finish_sample();               // collective; no-op if none is waiting
+  std::function<void()> pending_sample_;
+  Vec sampled_u_ = nullptr;
+  double sampled_time_ = 0.0;
+
   void build_terms();
   void choose_dt();
   void setup_ts();

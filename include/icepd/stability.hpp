@@ -62,11 +62,13 @@ public:
   double max_balance_error = 0.0;          // over samples
 
   // Collective: totals and the relative balance error of a state whose kinetic, strain and
-  // contact energies (reduced) are given; updates max_balance_error.
+  // contact energies (reduced) and this rank's local_prescribed_kinetic are given; updates
+  // max_balance_error. Takes the kinetic part as a number so that a history sample can read
+  // the velocities at its step and complete the balance after the next force evaluation.
   struct Balance {
     double external_work = 0.0, dissipated = 0.0, error = 0.0;
   };
-  Balance balance(const double* v, double kinetic, double strain, double contact,
+  Balance balance(double prescribed_kinetic_local, double kinetic, double strain, double contact,
                   const std::vector<std::unique_ptr<ForceTerm>>& terms);
   // Relative error |E - E0 - W + D| / max(|E0|, |W|, floor).
   static double relative_error(double energy, double initial, double work, double dissipated,

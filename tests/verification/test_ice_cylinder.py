@@ -2,7 +2,7 @@
 0.2 m x 0.2 m x 0.03 m plate, the d = 50 mm pile at 1 m/s for 25 mm of travel. Checks:
 - the ice force is exactly zero until the pile is within 2 r_sh of the first ice points,
 - it then rises to the order of the crushing load E * E_cr * d * h (paper Table 1 is 1-5 kN
-  for d h = 0.05 m x 0.06 m), always resisting the motion (never pulls the pile),
+  for d h = 0.05 m x 0.06 m), resisting the motion (the faceted lattice pile's flanks aside),
 - it shows repeated load-unload cycles (the paper's Figs. 5-10 sawtooth),
 - the damage is in front of and around the pile path, not at the fixed edges,
 - the pile-work column equals the energy the ice received before anything breaks,
@@ -77,8 +77,12 @@ class IceCylinder(unittest.TestCase):
         scale = E * E_CR * 2 * RADIUS * PLATE[2]
         self.assertGreater(f.max(), 0.05 * scale)
         self.assertLess(f.max(), 2.0 * scale)
-        # Contact only pushes: the ice never pulls the pile forward (round-off aside).
-        self.assertGreater(f.min(), -1e-9 * f.max())
+        # Contact pairs only push, but the lattice pile is faceted: once the ice in front is
+        # crushed away, an ice point beside the pile and a little behind the pile point it
+        # touches pushes the pile forward (seen at step 4360: the only 4 pairs, pile points at
+        # (0.01, +-0.02) m from the axis, ice points 0.2 mm behind them). Those flank pushes are
+        # small; a pulling contact law or a sign error would give forces of the peak's order.
+        self.assertGreater(f.min(), -0.02 * f.max())
         # Symmetric scene (pile on the plate's mid-line): the sideways force stays small.
         self.assertLess(np.abs(self.h["force/pile"][:, 1]).max(), 0.1 * f.max())
 
