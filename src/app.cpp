@@ -119,8 +119,15 @@ int main_entry(int argc, char** argv) {
     Solver solver(PETSC_COMM_WORLD, scene);
     std::ostringstream report;
     solver.report(report);
+    if (args.command == "run") // its progress lines measure ms/step and the ETA as it goes
+      report << "estimate     see the progress lines' ETA\n";
     if (rank == 0 && (args.command == "check" || !args.quiet))
       std::cout << report.str() << std::flush;
+    if (args.command == "check") { // measured after the Plan is out: this takes a moment
+      std::ostringstream estimate;
+      solver.report_estimate(estimate, solver.measure_steps());
+      if (rank == 0) std::cout << estimate.str() << std::flush;
+    }
     if (args.command == "run") {
       RunOptions opt;
       opt.output_dir = args.output.empty() ? "out/" + scene.name : args.output;

@@ -910,10 +910,93 @@ void Solver::report(std::ostream& out) const {
   out << "memory       ~" << std::setprecision(3) << mem / 1048576.0 << " MiB for the state ("
       << per_point << " B/point, " << per_bond << " B/bond) + replicated point cloud "
       << 8.0 * 5 * static_cast<double>(cloud_.size) / 1048576.0 << " MiB per rank\n";
-  // Run-time estimate from a measured rate of bond updates on this machine class.
-  const double rate = 1.0e8 * ranks_;
-  const double est = static_cast<double>(bonds) * static_cast<double>(planned_steps_) / rate;
-  out << "estimate     ~" << seconds(est) << " wall (at ~1e8 bond updates/s/rank)\n";
+}
+
+StepTiming Solver::measure_steps(double target_seconds, long max_steps) {
+  StepTiming timing;
+  if (planned_steps_ <= 0) {
+    timing.failure = "the scene plans 0 steps";
+    return timing;
+  }
+  // The run's per-step monitor without outputs or progress lines: the guard's check is part
+  // of what every step of a run costs.
+  RunMonitor mon;
+  mon.s = this;
+  mon.quiet = true;
+  mon.guard = std::make_unique<StabilityGuard>(*this, GuardSettings::from_options());
+  check(TSMonitorSet(ts_, monitor_cb, &mon, nullptr), "TSMonitorSet");
+  // The cost of a step does not depend on -ts_max_time; only check steps past it.
+  check(TSSetMaxTime(ts_, 1e300), "TSSetMaxTime");
+  const auto step_number = [this] {
+    PetscInt step = 0;
+    check(TSGetStepNumber(ts_, &step), "TSGetStepNumber");
+    return static_cast<long>(step);
+  };
+  try {
+    advance(1); // warm-up: first touch of the work arrays, caches, the contact pass's cells
+    MPI_Barrier(comm_);
+    const double t0 = MPI_Wtime();
+    double elapsed = 0.0; // the slowest rank's, so every rank takes the same decisions
+    while (timing.steps < max_steps && elapsed < target_seconds) {
+      // One step first, then the rest in one batch sized from it: few TSSolve entries.
+      long batch = 1;
+      if (timing.steps > 0) {
+        const double per_step = elapsed / static_cast<double>(timing.steps);
+        const double wanted = std::ceil((target_seconds - elapsed) / std::max(per_step, 1e-9));
+        batch = std::clamp(static_cast<long>(std::min(wanted, 1e9)), 1L, max_steps - timing.steps);
+      }
+      const long before = step_number();
+      advance(batch);
+      const long taken = step_number() - before;
+      const double local = MPI_Wtime() - t0;
+      MPI_Allreduce(&local, &elapsed, 1, MPI_DOUBLE, MPI_MAX, comm_);
+      timing.steps += taken;
+      if (taken < batch) break; // TSSolve stopped early: time what was taken
+    }
+    if (timing.steps > 0)
+      timing.seconds_per_step = elapsed / static_cast<double>(timing.steps);
+    else
+      timing.failure = "the time stepper took no step";
+  } catch (...) {
+    TSMonitorCancel(ts_);
+    if (!mon.guard->tripped()) throw;
+    PetscPopErrorHandler(); // pushed by monitor_cb on the way out of TSSolve
+    timing = StepTiming{};
+    timing.failure = "a step failed: " + mon.guard->message();
+    return timing;
+  }
+  TSMonitorCancel(ts_);
+  return timing;
+}
+
+void Solver::report_estimate(std::ostream& out, const StepTiming& timing) const {
+  if (rank_ != 0) return;
+  if (!timing.failure.empty()) {
+    out << "estimate     not measured: " << timing.failure << "\n";
+    return;
+  }
+  const double total = timing.seconds_per_step * static_cast<double>(planned_steps_);
+  std::ostringstream per_step;
+  per_step << std::setprecision(3);
+  if (timing.seconds_per_step < 0.9995)
+    per_step << 1e3 * timing.seconds_per_step << " ms/step";
+  else
+    per_step << timing.seconds_per_step << " s/step";
+  // What a run pays besides the steps, stated rather than guessed.
+  const auto every = [](long n) {
+    return n == 1 ? std::string("every step") : "every " + std::to_string(n) + " steps";
+  };
+  std::string excluded = "set-up";
+  excluded += ", history output " + every(scene_.output.history_every);
+  if (scene_.output.fields_every > 0)
+    excluded += ", field output " + every(scene_.output.fields_every);
+  else
+    excluded += ", the final field output";
+  if (scene_.checkpoint.every_steps > 0 || scene_.checkpoint.every_minutes > 0)
+    excluded += ", checkpoints";
+  out << "estimate     ~" << seconds(total) << " wall on " << ranks_ << " rank(s) (measured "
+      << per_step.str() << " over " << timing.steps << " steps; not included: " << excluded
+      << ")\n";
 }
 
 } // namespace icepd

@@ -43,6 +43,13 @@ struct Prescribed {
   double ramp_time = 0.0;
 };
 
+// Wall time per step measured by advancing real steps (Solver::measure_steps).
+struct StepTiming {
+  long steps = 0;              // timed steps, after one untimed warm-up step
+  double seconds_per_step = 0; // the slowest rank's wall time (MPI_Wtime) / steps
+  std::string failure;         // non-empty: why nothing was measured (the same on every rank)
+};
+
 class EnergyLedger;
 class StabilityGuard;
 
@@ -54,8 +61,16 @@ public:
   Solver(const Solver&) = delete;
   Solver& operator=(const Solver&) = delete;
 
-  // The Plan and the numbers `icepd check` prints (collective; rank 0 prints).
+  // The Plan and the numbers `icepd check` prints (collective; rank 0 prints), all but the
+  // run-time estimate (report_estimate).
   void report(std::ostream& out) const;
+  // For `icepd check` only: it changes the state, so a run's results would depend on it.
+  // Collective: one warm-up step, then timed steps (with the run's stability guard) until the
+  // slowest rank has spent target_seconds or max_steps were taken. A guard trip or a scene of
+  // 0 steps is returned as `failure`, not thrown.
+  StepTiming measure_steps(double target_seconds = 0.2, long max_steps = 20);
+  // The `estimate` line: planned steps x measured time per step (rank 0 prints).
+  void report_estimate(std::ostream& out, const StepTiming& timing) const;
   // Step to the end (scene time settings, capped by -ts_max_steps / -ts_max_time).
   RunResult run(const RunOptions& options);
   // Advance exactly n steps without output (tests, benchmarks).
