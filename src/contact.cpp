@@ -97,6 +97,14 @@ ContactTerm::ContactTerm(const Scene& scene, Domain& domain) : scene_(scene), d_
       c_sh_[b] = scene.contact.stiffness_factor * 18.0 * k /
                  (std::numbers::pi * delta * delta * delta * delta);
     }
+  damping_.assign(scene.bodies.size(), 0.0);
+  damped_ = scene.contact.damping_ratio > 0.0;
+  if (damped_)
+    for (std::size_t b = 0; b < scene.bodies.size(); ++b)
+      if (!scene.bodies[b].rigid)
+        damping_[b] =
+            2.0 * scene.contact.damping_ratio *
+            std::sqrt(c_sh_[b] * scene.material_of(scene.bodies[b]).density / (2.0 * r_sh_));
   for (long i = 0; i < d_.n_owned; ++i)
     if (!scene.bodies[d_.body[i]].rigid) rows_.push_back(static_cast<std::int32_t>(i));
 
@@ -127,6 +135,8 @@ std::string ContactTerm::describe() const {
     << " m (c_sh = " << scene_.contact.stiffness_factor << " c), cell list over " << rigid_.size()
     << " rigid points rebuilt each step";
   if (!analytic_bodies_.empty()) o << ", " << analytic_bodies_.size() << " analytic surfaces";
+  if (damped_)
+    o << ", normal dashpot per pair at " << scene_.contact.damping_ratio << " of critical";
   o << "; rigid points ghosted on every rank";
   return o.str();
 }
@@ -137,6 +147,20 @@ void ContactTerm::add_forces(ForceInput& in) {
   const double reach = 2.0 * r_sh_, inv_reach = 1.0 / reach;
   std::fill(body_force_.begin(), body_force_.end(), 0.0);
   double energy = 0.0;
+  // Dashpots need velocities; diagnostic evaluations without them get the springs only.
+  const bool damp = damped_ && in.v != nullptr;
+  const double* v = in.v;
+  double dissipation_power = 0.0;
+  std::vector<double>& body_v = body_velocity_;
+  if (damp) {
+    body_v.assign(3 * scene_.bodies.size(), 0.0);
+    for (std::size_t b = 0; b < scene_.bodies.size(); ++b) {
+      if (!scene_.bodies[b].rigid) continue;
+      const Motion& m = scene_.bodies[b].motion;
+      const double f = ramp_factor(m, in.time);
+      for (int a = 0; a < 3; ++a) body_v[3 * b + a] = m.velocity[a] * f;
+    }
+  }
 
   // Current rigid positions and their bounding box grown by the reach: the cheap test that
   // keeps the per-point search to points near the pile.
@@ -203,6 +227,20 @@ void ContactTerm::add_forces(ForceInput& in) {
         part[0] += t * e0;
         part[1] += t * e1;
         part[2] += t * e2;
+        if (damp) {
+          // Dashpot along the pair normal e / dist; force density on j = -eta v_n n / V_j.
+          const double* vb = &body_v[3 * b];
+          const double inv_dist = 1.0 / dist;
+          const double closing = ((v[3 * j] - vb[0]) * e0 + (v[3 * j + 1] - vb[1]) * e1 +
+                                  (v[3 * j + 2] - vb[2]) * e2) *
+                                 inv_dist;
+          const double eta_per_vj = damping_[d_.body[j]] * std::sqrt(vn);
+          const double td = -eta_per_vj * closing * inv_dist;
+          part[0] += td * e0;
+          part[1] += td * e1;
+          part[2] += td * e2;
+          dissipation_power += eta_per_vj * vj * closing * closing;
+        }
         if (in.want_energy) {
           const double gap = reach - dist;
           energy += csh * gap * gap * 0.5 * inv_reach * vj * vn;
@@ -226,7 +264,15 @@ void ContactTerm::add_forces(ForceInput& in) {
       if (!(gap < r_sh_)) continue;
       const double dist = gap + r_sh_; // distance to the virtual point; < 0 deep inside
       const double csh = c_sh_[d_.body[j]], vj = d_.volume[j];
-      const double mag = csh * (1.0 - dist * inv_reach) * vol_n;
+      double mag = csh * (1.0 - dist * inv_reach) * vol_n;
+      if (damp) {
+        const double* vb = &body_v[3 * b];
+        const double closing = (v[3 * j] - vb[0]) * normal[0] + (v[3 * j + 1] - vb[1]) * normal[1] +
+                               (v[3 * j + 2] - vb[2]) * normal[2];
+        const double eta_per_vj = damping_[d_.body[j]] * std::sqrt(vol_n);
+        mag -= eta_per_vj * closing;
+        dissipation_power += eta_per_vj * vj * closing * closing;
+      }
       for (int a = 0; a < 3; ++a) {
         in.force[3 * j + a] += mag * normal[a];
         body_force_[3 * b + a] -= mag * normal[a] * vj;
@@ -251,11 +297,14 @@ void ContactTerm::add_forces(ForceInput& in) {
     have_last_ = true;
   } else if (in.time > last_time_) {
     work_ += 0.5 * (power + last_power_) * (in.time - last_time_);
+    if (damp)
+      dissipated_ += 0.5 * (dissipation_power + last_dissipation_power_) * (in.time - last_time_);
   } else if (in.time < last_time_) {
     return; // an earlier stage of a multi-stage step: keep the latest sample
   }
   last_time_ = in.time;
   last_power_ = power;
+  if (damp) last_dissipation_power_ = dissipation_power;
 }
 
 double ContactTerm::stable_dt() const {
@@ -269,7 +318,12 @@ double ContactTerm::stable_dt() const {
     if (scene_.bodies[b].rigid) continue;
     const double rho = scene_.material_of(scene_.bodies[b]).density;
     const double stiffness = n_max * c_sh_[b] * vol_n / (2.0 * r_sh_);
-    limit = std::min(limit, std::sqrt(2.0 * rho / stiffness));
+    // Dashpots: symplectic Euler / central difference on a damped oscillator is stable for
+    // omega dt <= 2 (sqrt(1 + zeta^2) - zeta). n_max pairs along one normal add their springs
+    // and dashpots: the point's own ratio is sqrt(n_max) zeta (pessimistic: normals differ).
+    const double zeta = std::sqrt(static_cast<double>(n_max)) * scene_.contact.damping_ratio;
+    const double damping_factor = std::sqrt(1.0 + zeta * zeta) - zeta;
+    limit = std::min(limit, std::sqrt(2.0 * rho / stiffness) * damping_factor);
   }
   return limit;
 }
@@ -286,7 +340,11 @@ void ContactTerm::add_body_forces(std::vector<double>& force_on_body) const {
 std::vector<double> ContactTerm::checkpoint_state() const {
   // [last_time, have_last, then every rank's work and last power] (include/icepd/rank_values.hpp)
   std::vector<double> out{last_time_, have_last_ ? 1.0 : 0.0};
-  const std::vector<double> per_rank = gather_rank_values(d_.comm, {work_, last_power_});
+  // The dashpots' sums only when damped: undamped checkpoints keep their earlier layout.
+  const std::vector<double> per_rank =
+      damped_
+          ? gather_rank_values(d_.comm, {work_, last_power_, dissipated_, last_dissipation_power_})
+          : gather_rank_values(d_.comm, {work_, last_power_});
   out.insert(out.end(), per_rank.begin(), per_rank.end());
   return out;
 }
@@ -296,11 +354,13 @@ void ContactTerm::restore_checkpoint_state(const std::vector<double>& values) {
   // Same rank count: each rank's own sums (bitwise continuation); else the totals on rank 0.
   const std::vector<double> mine =
       scatter_rank_values(d_.comm, std::vector<double>(values.begin() + 2, values.end()));
-  if (mine.size() != 2) return;
+  if (mine.size() != 2 && mine.size() != 4) return;
   last_time_ = values[0];
   have_last_ = values[1] != 0.0;
   work_ = mine[0];
   last_power_ = mine[1];
+  dissipated_ = mine.size() == 4 ? mine[2] : 0.0;
+  last_dissipation_power_ = mine.size() == 4 ? mine[3] : 0.0;
 }
 
 double ContactTerm::contact_energy() const {

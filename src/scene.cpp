@@ -881,11 +881,13 @@ void validate(const Ctx& ctx, const YAML::Node& root, Scene& sc) {
 
   sc.contact.enabled = any_rigid;
   if (top.has("contact")) {
-    MapView c = top.map("contact", "a map {enabled, stiffness_factor, radius_factor}");
-    c.allow({"enabled", "stiffness_factor", "radius_factor"});
+    MapView c =
+        top.map("contact", "a map {enabled, stiffness_factor, radius_factor, damping_ratio}");
+    c.allow({"enabled", "stiffness_factor", "radius_factor", "damping_ratio"});
     sc.contact.enabled = c.boolean_or("enabled", any_rigid);
     sc.contact.stiffness_factor = c.number_or("stiffness_factor", 5.0, positive());
     sc.contact.radius_factor = c.number_or("radius_factor", 0.5, positive());
+    sc.contact.damping_ratio = c.number_or("damping_ratio", 0.0, non_negative());
   }
 
   {

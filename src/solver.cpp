@@ -69,7 +69,7 @@ struct FullRhsContext {
   IS is_u = nullptr, is_v = nullptr;
 };
 
-PetscErrorCode rhs_full(TS ts, PetscReal t, Vec X, Vec F, void* ctx) {
+PetscErrorCode rhs_full(TS, PetscReal t, Vec X, Vec F, void* ctx) {
   auto* c = static_cast<FullRhsContext*>(ctx);
   Vec xu, xv, fu, fv;
   PetscCall(VecGetSubVector(X, c->is_u, &xu));
@@ -77,7 +77,13 @@ PetscErrorCode rhs_full(TS ts, PetscReal t, Vec X, Vec F, void* ctx) {
   PetscCall(VecGetSubVector(F, c->is_u, &fu));
   PetscCall(VecGetSubVector(F, c->is_v, &fv));
   PetscCall(VecCopy(xv, fu));
-  const PetscErrorCode err = rhs_momentum(ts, t, xu, fv, c->cb);
+  PetscErrorCode err = 0;
+  try {
+    c->cb->solver->compute_acceleration(t, xu, fv, false, xv);
+  } catch (...) {
+    c->cb->error = std::current_exception();
+    err = PETSC_ERR_USER;
+  }
   PetscCall(VecRestoreSubVector(X, c->is_u, &xu));
   PetscCall(VecRestoreSubVector(X, c->is_v, &xv));
   PetscCall(VecRestoreSubVector(F, c->is_u, &fu));
@@ -357,7 +363,7 @@ void Solver::set_initial_state() {
   check(VecRestoreArray(X_, &a), "VecRestoreArray");
 }
 
-void Solver::compute_acceleration(double time, Vec q, Vec accel, bool want_energy) {
+void Solver::compute_acceleration(double time, Vec q, Vec accel, bool want_energy, Vec velocity) {
   check(VecCopy(q, u_ghost_), "VecCopy");
   check(VecGhostUpdateBegin(u_ghost_, INSERT_VALUES, SCATTER_FORWARD), "VecGhostUpdateBegin");
   check(VecGhostUpdateEnd(u_ghost_, INSERT_VALUES, SCATTER_FORWARD), "VecGhostUpdateEnd");
@@ -366,13 +372,28 @@ void Solver::compute_acceleration(double time, Vec q, Vec accel, bool want_energ
   const PetscScalar* u = nullptr;
   check(VecGetArrayRead(local, &u), "VecGetArrayRead");
   std::fill(force_.begin(), force_.end(), 0.0);
+  // Velocity: the given one, or the [u | v] solution's second half (a view the TS updates in
+  // place).
+  const PetscScalar* vel = nullptr;
+  const PetscScalar* sol = nullptr;
+  if (velocity)
+    check(VecGetArrayRead(velocity, &vel), "VecGetArrayRead");
+  else {
+    check(VecGetArrayRead(X_, &sol), "VecGetArrayRead");
+    vel = sol + 3 * domain_->n_owned;
+  }
   ForceInput in;
   in.time = time;
   in.u = u;
+  in.v = vel;
   in.force = force_.data();
   in.want_energy = want_energy;
   for (auto& t : terms_) t->add_forces(in);
   ledger_->on_force_evaluation(u, force_.data(), terms_);
+  if (velocity)
+    check(VecRestoreArrayRead(velocity, &vel), "VecRestoreArrayRead");
+  else
+    check(VecRestoreArrayRead(X_, &sol), "VecRestoreArrayRead");
   check(VecRestoreArrayRead(local, &u), "VecRestoreArrayRead");
   check(VecGhostRestoreLocalForm(u_ghost_, &local), "VecGhostRestoreLocalForm");
   ++force_evaluations;

@@ -10,6 +10,12 @@
 // Rigid bodies with `representation: analytic` are treated as their exact moving cylinder or
 // box surface instead of their lattice points: a frictionless normal penalty with the same
 // law, as if one rigid point sat r_sh inside the surface under each deformable point.
+//
+// Optional (contact.damping_ratio = zeta > 0, not in the paper): a dashpot along each touching
+// pair's normal n, force on j F_d = -eta (v_rel . n) n with v_rel = v_j - v_body (prescribed),
+// eta = zeta 2 sqrt(k m_j), k = c_sh V_n V_j / (2 r_sh) the pair spring, m_j = rho V_j. The
+// rigid body receives -F_d; the dashpots' dissipation is integrated in time and booked as
+// dissipated_energy().
 #pragma once
 
 #include "icepd/forces.hpp"
@@ -33,6 +39,9 @@ public:
   void restore_checkpoint_state(const std::vector<double>& values) override;
   // Force on each rigid body from this rank's deformable points at the last evaluation (N).
   void add_body_forces(std::vector<double>& force_on_body) const override;
+  // Energy taken out by the contact dashpots on this rank since the start (J): integral of
+  // sum eta (v_rel . n)^2 dt, trapezoid over the evaluation times. 0 without damping.
+  double dissipated_energy() const override { return dissipated_; }
 
   // Contact energy sum over pairs of c_sh (2 r_sh - d)^2 / (4 r_sh) V_j V_n (J) at the last
   // evaluation with want_energy (the potential whose gradient is the pair force). Kept apart
@@ -53,7 +62,10 @@ private:
   const Scene& scene_;
   Domain& d_;
   double r_sh_ = 0.0;
-  std::vector<double> c_sh_;               // per body
+  std::vector<double> c_sh_; // per body
+  // Per deformable body: eta / (V_j sqrt(V_n)) = 2 zeta sqrt(c_sh rho / (2 r_sh)); 0 = undamped.
+  std::vector<double> damping_;
+  bool damped_ = false;
   std::vector<std::int32_t> rows_;         // owned deformable points (local index)
   std::vector<std::int32_t> rigid_;        // local index of every point-represented rigid point,
                                            // in scene-id order
@@ -63,9 +75,11 @@ private:
   std::vector<double> rigid_y_;            // work: current positions of rigid_ (3 each)
   std::vector<long> candidates_;           // work
   std::vector<double> body_force_;         // 3 per body, this rank, last evaluation
+  std::vector<double> body_velocity_;      // work: prescribed velocity, 3 per body
   double energy_ = 0.0;                    // this rank, last want_energy evaluation
   double work_ = 0.0, last_power_ = 0.0, last_time_ = 0.0;
   bool have_last_ = false;
+  double dissipated_ = 0.0, last_dissipation_power_ = 0.0; // this rank, dashpots
 };
 
 // Stable-step limit from a prescribed rigid motion: the body must not move more than

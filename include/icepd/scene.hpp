@@ -109,6 +109,8 @@ struct ContactSettings {
   bool enabled = false;        // true when the scene has a rigid body, unless switched off
   double stiffness_factor = 5; // c_sh = stiffness_factor * c (paper Eq. 18)
   double radius_factor = 0.5;  // r_sh = radius_factor * dx (paper Eq. 20)
+  double damping_ratio = 0.0;  // normal dashpot per touching pair, fraction of critical (not in
+                               // the paper; 0 = off, docs/models.md "Contact")
 };
 
 struct TimeSettings {

@@ -86,7 +86,10 @@ public:
   std::vector<double> body_forces() const;
 
   // RHS pieces (public for the PETSc callbacks).
-  void compute_acceleration(double time, Vec q, Vec accel, bool want_energy);
+  // velocity: the one that goes with q (velocity-dependent forces, e.g. contact dashpots);
+  // null = the TS solution's, which the split symplectic schemes update in place.
+  void compute_acceleration(double time, Vec q, Vec accel, bool want_energy,
+                            Vec velocity = nullptr);
   long force_evaluations = 0;
   double last_energy = 0.0;
   // Energy bookkeeping of this run (src/stability.cpp), e.g. for checkpoints.

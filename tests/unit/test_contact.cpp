@@ -3,6 +3,7 @@
 // by an infinitely massive rigid point: closest approach from energy, rebound at 2 v).
 #include "icepd/contact.hpp"
 #include "icepd/solver.hpp"
+#include "icepd/stability.hpp"
 
 #include <gtest/gtest.h>
 
@@ -19,7 +20,8 @@ constexpr double kDx = 0.01, kRho = 900.0, kE = 120e6, kNu = 0.25;
 
 // One free ice point at x = 0.005 and, on its -x side, one rigid point (at x = -0.011) or an
 // analytic cylinder (surface at x = -0.007) moving at +speed along x.
-std::string two_point_scene(double speed, double dt, long steps, bool analytic = false) {
+std::string two_point_scene(double speed, double dt, long steps, bool analytic = false,
+                            double damping_ratio = -1.0) {
   std::ostringstream s;
   s << "name: two-points\n"
        "lattice: {spacing: 0.01}\n"
@@ -41,6 +43,7 @@ std::string two_point_scene(double speed, double dt, long steps, bool analytic =
          "    shape: {type: box, min: [-0.016, 0, 0], max: [-0.006, 0.01, 0.01]}\n";
   s << "    motion: {velocity: [" << speed << ", 0, 0]}\n"
     << "time: {dt: " << dt << ", steps: " << steps << "}\n";
+  if (damping_ratio >= 0) s << "contact: {damping_ratio: " << damping_ratio << "}\n";
   return s.str();
 }
 
@@ -63,10 +66,11 @@ struct Collision {
 };
 
 // Step the two-point scene one step at a time and track the ice-rigid distance.
-Collision collide(double speed, bool analytic) {
+Collision collide(double speed, bool analytic, double damping_ratio = -1.0) {
   const double dt = 1e-6; // ~130 steps per contact (half period pi sqrt(2 r rho / c_sh V))
   const long steps = static_cast<long>(0.016 / speed / dt) + 1; // contact and rebound
-  Solver s(MPI_COMM_SELF, parse_scene(two_point_scene(speed, dt, steps, analytic), "t"));
+  Solver s(MPI_COMM_SELF,
+           parse_scene(two_point_scene(speed, dt, steps, analytic, damping_ratio), "t"));
   const Domain& d = s.domain();
   Collision c;
   for (long n = 0; n < steps; ++n) {
@@ -284,4 +288,110 @@ TEST(Contact, PileWorkEqualsStoredAndKineticEnergy) {
   }
   EXPECT_GT(last_work, 1e-3); // the pile did push the block
   EXPECT_GT(peak_contact, 0.0);
+}
+
+// Contact dashpot (contact.damping_ratio): one ice point hit by the rigid point (or analytic
+// surface) is a linear spring-dashpot collision against an infinite mass, whose coefficient of
+// restitution is e = exp(-zeta pi / sqrt(1 - zeta^2)) (the dashpot acts until the gap reopens).
+// In the pile's frame the ice point arrives at -v and leaves at e v: ice velocity (1 + e) v.
+// Tolerance: the explicit dashpot (velocity lagging half a step) errs by O(zeta omega dt);
+// omega dt = 0.024 here, so 0.01 absolute on e.
+TEST(ContactDamping, RestitutionMatchesLinearSpringDashpot) {
+  for (const bool analytic : {false, true})
+    for (const double zeta : {0.0, 0.05, 0.2, 0.5}) {
+      const double speed = 5.0;
+      const Collision c = collide(speed, analytic, zeta);
+      const double e = c.final_velocity / speed - 1.0;
+      const double expected = std::exp(-zeta * std::numbers::pi / std::sqrt(1.0 - zeta * zeta));
+      EXPECT_NEAR(e, expected, zeta == 0.0 ? 1e-3 : 0.01)
+          << "zeta " << zeta << (analytic ? " (analytic surface)" : " (rigid point)");
+    }
+}
+
+// Default off: no damping key and damping_ratio: 0 give the same bits as each other, and the
+// undamped collision keeps its kinetic energy (restitution 1, checked above).
+TEST(ContactDamping, ZeroRatioIsBitwiseTheUndampedContact) {
+  const Collision none = collide(10.0, false);
+  const Collision zero = collide(10.0, false, 0.0);
+  EXPECT_EQ(none.final_velocity, zero.final_velocity);
+  EXPECT_EQ(none.min_distance, zero.min_distance);
+  const Collision damped = collide(10.0, false, 0.3);
+  EXPECT_LT(damped.final_velocity, none.final_velocity); // the key does act
+}
+
+// Energy with dashpots: the pile's work = kinetic + strain + contact energy + the dissipation
+// the term books (no bond breaking); the solver's ledger (which takes the work from the body
+// force, dashpots included) closes too.
+TEST(ContactDamping, PileWorkEqualsStoredKineticAndDissipatedEnergy) {
+  const std::string scene = "name: block\n"
+                            "lattice: {spacing: 0.01}\n"
+                            "materials:\n"
+                            "  ice: {model: pmb, density: 900, youngs_modulus: 120e6}\n"
+                            "bodies:\n"
+                            "  - name: ice\n"
+                            "    material: ice\n"
+                            "    shape: {type: box, min: [0, 0, 0], max: [0.08, 0.06, 0.03]}\n"
+                            "  - name: pile\n"
+                            "    rigid: true\n"
+                            "    shape: {type: cylinder, base: [-0.02, 0.03, -0.01], axis: z, "
+                            "radius: 0.02, length: 0.05}\n"
+                            "    motion: {velocity: [2, 0, 0]}\n"
+                            "contact: {damping_ratio: 0.5}\n"
+                            "time: {dt: 2e-7, steps: 1}\n";
+  Solver s(MPI_COMM_SELF, parse_scene(scene, "block"));
+  ContactTerm* c = contact_of(s);
+  ASSERT_NE(c, nullptr);
+  double last_work = 0.0, last_dissipated = 0.0;
+  { // the ledger's reference state: the initial one
+    const double strain = s.strain_energy(), kinetic = s.kinetic_energy();
+    s.energy_ledger().balance(s.velocity(), kinetic, strain, c->contact_energy(), s.terms());
+    s.restore_state();
+  }
+  for (int chunk = 0; chunk < 30; ++chunk) {
+    s.advance(200);
+    const double strain = s.strain_energy(); // also evaluates the contact energy
+    const double kinetic = s.kinetic_energy();
+    const double contact = c->contact_energy();
+    const double work = c->external_work();
+    const double dissipated = c->dissipated_energy();
+    last_work = work;
+    last_dissipated = dissipated;
+    if (work > 1e-6)
+      EXPECT_NEAR(work, kinetic + strain + contact + dissipated, 0.01 * work) << "chunk " << chunk;
+    const EnergyLedger::Balance b =
+        s.energy_ledger().balance(s.velocity(), kinetic, strain, contact, s.terms());
+    s.restore_state();
+    EXPECT_EQ(b.dissipated, dissipated); // one rank: the ledger books the term's sum
+    EXPECT_LT(b.error, 0.01) << "chunk " << chunk;
+  }
+  EXPECT_GT(last_work, 1e-3);
+  EXPECT_GT(last_dissipated, 0.02 * last_work); // the dashpots did take energy out
+}
+
+// Stable step with dashpots: omega dt <= 2 (sqrt(1 + z^2) - z), z = sqrt(n_max) zeta, omega
+// from n_max springs (the undamped limit times sqrt(1 + z^2) - z).
+TEST(ContactDamping, StableStepShrinksWithTheDampedOscillatorBound) {
+  Solver plain(MPI_COMM_SELF, parse_scene(two_point_scene(2.0, 1e-7, 1), "t"));
+  Solver damped(MPI_COMM_SELF, parse_scene(two_point_scene(2.0, 1e-7, 1, false, 0.4), "t"));
+  const double z =
+      std::sqrt(static_cast<double>(ContactTerm::max_lattice_points_within(1.0))) * 0.4;
+  const double undamped = plain.dt_limits().at("contact");
+  EXPECT_NEAR(damped.dt_limits().at("contact"), undamped * (std::sqrt(1 + z * z) - z),
+              1e-12 * undamped);
+}
+
+TEST(ContactDamping, RejectsNegativeOrNonFiniteRatio) {
+  for (const std::string bad : {"-0.1", ".nan", ".inf", "soft"}) {
+    std::string text = two_point_scene(1.0, 1e-6, 1);
+    text += "contact: {damping_ratio: " + bad + "}\n";
+    try {
+      parse_scene(text, "drop.yaml");
+      ADD_FAILURE() << "accepted damping_ratio " << bad;
+    } catch (const InputError& e) {
+      const std::string msg = e.what();
+      EXPECT_NE(msg.find("drop.yaml"), std::string::npos) << msg;
+      EXPECT_NE(msg.find("contact.damping_ratio"), std::string::npos) << msg;
+      EXPECT_EQ(msg.find('\n'), std::string::npos) << msg;
+    }
+  }
 }
