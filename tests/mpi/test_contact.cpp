@@ -7,6 +7,7 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <string>
 
 using namespace icepd;
 
@@ -39,10 +40,10 @@ const ContactTerm* contact_of(const Solver& s) {
   return nullptr;
 }
 
-} // namespace
-
-TEST(ContactMpi, WorldRunMatchesSingleRankBitwise) {
-  const Scene scene = parse_scene(kScene, "crush");
+// The world run against the single-rank run, bitwise per point; the body force and (with
+// dashpots) the booked dissipation to round-off.
+void expect_world_matches_single_rank(const std::string& text) {
+  const Scene scene = parse_scene(text, "crush");
   Solver world(MPI_COMM_WORLD, scene);
   Solver single(MPI_COMM_SELF, scene);
   for (int chunk = 0; chunk < 4; ++chunk) {
@@ -60,6 +61,11 @@ TEST(ContactMpi, WorldRunMatchesSingleRankBitwise) {
     const std::vector<double> fw = world.body_forces(), fs = single.body_forces();
     const double scale = std::hypot(fs[3], fs[4], fs[5]);
     for (int c = 0; c < 3; ++c) EXPECT_NEAR(fw[3 + c], fs[3 + c], 1e-12 * scale + 1e-300);
+    const double dw = contact_of(world)->dissipated_energy(),
+                 ds = contact_of(single)->dissipated_energy();
+    double total_w = 0.0;
+    MPI_Allreduce(&dw, &total_w, 1, MPI_DOUBLE, MPI_SUM, MPI_COMM_WORLD);
+    EXPECT_NEAR(total_w, ds, 1e-12 * ds + 1e-300);
   }
   // The test crushed something: force on the pile and broken bonds.
   const std::vector<double> f = single.body_forces();
@@ -68,6 +74,17 @@ TEST(ContactMpi, WorldRunMatchesSingleRankBitwise) {
   double total = 0.0;
   for (double d : damage) total += d;
   EXPECT_GT(total, 0.0);
+}
+
+} // namespace
+
+TEST(ContactMpi, WorldRunMatchesSingleRankBitwise) {
+  expect_world_matches_single_rank(kScene);
+}
+
+// With contact dashpots (velocity-dependent forces): still per point in a fixed order.
+TEST(ContactMpi, DampedWorldRunMatchesSingleRankBitwise) {
+  expect_world_matches_single_rank(std::string(kScene) + "contact: {damping_ratio: 0.5}\n");
 }
 
 TEST(ContactMpi, BodyForceIsMinusTheIceContactForcesOverRanks) {
