@@ -395,3 +395,22 @@ TEST(ContactDamping, RejectsNegativeOrNonFiniteRatio) {
     }
   }
 }
+
+// Restarts: the dashpots' dissipation and last power sample travel in the checkpoint state;
+// undamped terms keep the earlier layout (work and last power per rank).
+TEST(ContactDamping, DissipationSurvivesCheckpointState) {
+  const std::string text = two_point_scene(5.0, 1e-6, 1, false, 0.3);
+  Solver a(MPI_COMM_SELF, parse_scene(text, "t"));
+  a.advance(2200); // arrival after ~1200 steps, then ~130 in contact
+  ContactTerm* ca = contact_of(a);
+  ASSERT_GT(ca->dissipated_energy(), 0.0);
+  const std::vector<double> state = ca->checkpoint_state();
+  EXPECT_EQ(state.size(), 2u + 2u + 4u); // last time, flag, [ranks, count, 4 values]
+  Solver b(MPI_COMM_SELF, parse_scene(text, "t"));
+  ContactTerm* cb = contact_of(b);
+  cb->restore_checkpoint_state(state);
+  EXPECT_EQ(cb->dissipated_energy(), ca->dissipated_energy());
+  EXPECT_EQ(cb->external_work(), ca->external_work());
+  Solver plain(MPI_COMM_SELF, parse_scene(two_point_scene(5.0, 1e-6, 1), "t"));
+  EXPECT_EQ(contact_of(plain)->checkpoint_state().size(), 2u + 2u + 2u);
+}
