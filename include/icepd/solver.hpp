@@ -103,7 +103,10 @@ public:
 
   // RHS pieces (public for the PETSc callbacks). If a history sample is waiting
   // (defer_sample), this evaluation also computes the energies and then completes it.
-  void compute_acceleration(double time, Vec q, Vec accel, bool want_energy);
+  // velocity: the one that goes with q (velocity-dependent forces, e.g. contact dashpots);
+  // null = the TS solution's, which the split symplectic schemes update in place.
+  void compute_acceleration(double time, Vec q, Vec accel, bool want_energy,
+                            Vec velocity = nullptr);
   long force_evaluations = 0;
   double last_energy = 0.0;
   // Energy bookkeeping of this run (src/stability.cpp), e.g. for checkpoints.
@@ -111,7 +114,7 @@ public:
 
 private:
   // The force evaluation itself (compute_acceleration without the deferred sample).
-  void evaluate(double time, Vec q, Vec accel, bool want_energy);
+  void evaluate(double time, Vec q, Vec accel, bool want_energy, Vec velocity = nullptr);
   // History samples and field snapshots without an extra force evaluation (run()): output
   // taken after step n saves its state's u and lets the first evaluation of step n + 1, which
   // with symplectic Euler (or RK) is at exactly that u, supply the energies, broken bonds,

@@ -68,6 +68,19 @@ class Sampling(unittest.TestCase):
                                        "output.history_every=%d" % every, ranks=ranks)
                 self.assert_same_fields(rare, often)
 
+    def test_history_cadence_with_contact_dashpots(self):
+        # Velocity-dependent forces: the deferred evaluation must see the sampled velocity too.
+        damped = "contact.damping_ratio=1.0"
+        dt = "time.dt=4e-6"  # the dashpots lower the contact pass's stable step
+        rare = self.run_scene("d-h1000", damped, dt, "output.history_every=1000")
+        often = self.run_scene("d-h1", damped, dt, "output.history_every=1", ranks=2)
+        self.assert_same_fields(rare, often)
+        self.assertFalse(np.array_equal(fields(rare)[("step_00000400", "velocity")],
+                                        fields(self.run_scene("h1000-undamped", dt,
+                                                              "output.history_every=1000"))
+                                        [("step_00000400", "velocity")]),
+                         "the dashpots must act in this scene for the test to bite")
+
     def test_field_cadence_does_not_change_the_run(self):
         # Snapshots every 7 steps against every 100: the last state (both write it) is the same.
         a = self.run_scene("f100", "output.fields_every=100")
