@@ -18,19 +18,21 @@ namespace {
 
 constexpr double kDx = 0.01, kRho = 900.0, kE = 120e6, kNu = 0.25;
 
+// The scenes' lattice, PMB ice material and the start of the ice body (its shape follows).
+constexpr const char* kPmbIceBody = "lattice: {spacing: 0.01}\n"
+                                    "materials:\n"
+                                    "  ice: {model: pmb, density: 900, youngs_modulus: 120e6}\n"
+                                    "bodies:\n"
+                                    "  - name: ice\n"
+                                    "    material: ice\n";
+
 // One free ice point at x = 0.005 and, on its -x side, one rigid point (at x = -0.011) or an
 // analytic cylinder (surface at x = -0.007) moving at +speed along x.
 std::string two_point_scene(double speed, double dt, long steps, bool analytic = false,
                             double damping_ratio = -1.0) {
   std::ostringstream s;
   s << "name: two-points\n"
-       "lattice: {spacing: 0.01}\n"
-       "materials:\n"
-       "  ice: {model: pmb, density: 900, youngs_modulus: 120e6}\n"
-       "bodies:\n"
-       "  - name: ice\n"
-       "    material: ice\n"
-       "    shape: {type: box, min: [0, 0, 0], max: [0.01, 0.01, 0.01]}\n";
+    << kPmbIceBody << "    shape: {type: box, min: [0, 0, 0], max: [0.01, 0.01, 0.01]}\n";
   if (analytic)
     s << "  - name: pile\n"
          "    rigid: true\n"
@@ -89,6 +91,19 @@ Collision collide(double speed, bool analytic, double damping_ratio = -1.0) {
   c.final_velocity = s.gather_natural("velocity")[0];
   (void)d;
   return c;
+}
+
+// A PMB block (8 x 6 x 3 points) pushed by a rigid pile at 2 m/s, no bond breaking; `contact`
+// is the scene's contact section (empty: the defaults).
+std::string pushed_block_scene(const std::string& contact) {
+  return std::string("name: block\n") + kPmbIceBody +
+         "    shape: {type: box, min: [0, 0, 0], max: [0.08, 0.06, 0.03]}\n"
+         "  - name: pile\n"
+         "    rigid: true\n"
+         "    shape: {type: cylinder, base: [-0.02, 0.03, -0.01], axis: z, radius: 0.02, "
+         "length: 0.05}\n"
+         "    motion: {velocity: [2, 0, 0]}\n" +
+         contact + "time: {dt: 2e-7, steps: 1}\n";
 }
 
 } // namespace
@@ -257,21 +272,7 @@ TEST(Contact, StableStepLimitsAreReportedSeparately) {
 // Energy: with no bond breaking, the work done by the prescribed pile equals kinetic + strain +
 // contact energy (a conservation law the force and the potential must both satisfy).
 TEST(Contact, PileWorkEqualsStoredAndKineticEnergy) {
-  const std::string scene = "name: block\n"
-                            "lattice: {spacing: 0.01}\n"
-                            "materials:\n"
-                            "  ice: {model: pmb, density: 900, youngs_modulus: 120e6}\n"
-                            "bodies:\n"
-                            "  - name: ice\n"
-                            "    material: ice\n"
-                            "    shape: {type: box, min: [0, 0, 0], max: [0.08, 0.06, 0.03]}\n"
-                            "  - name: pile\n"
-                            "    rigid: true\n"
-                            "    shape: {type: cylinder, base: [-0.02, 0.03, -0.01], axis: z, "
-                            "radius: 0.02, length: 0.05}\n"
-                            "    motion: {velocity: [2, 0, 0]}\n"
-                            "time: {dt: 2e-7, steps: 1}\n";
-  Solver s(MPI_COMM_SELF, parse_scene(scene, "block"));
+  Solver s(MPI_COMM_SELF, parse_scene(pushed_block_scene(""), "block"));
   ContactTerm* c = contact_of(s);
   ASSERT_NE(c, nullptr);
   double peak_contact = 0.0, last_work = 0.0;
@@ -323,22 +324,8 @@ TEST(ContactDamping, ZeroRatioIsBitwiseTheUndampedContact) {
 // the term books (no bond breaking); the solver's ledger (which takes the work from the body
 // force, dashpots included) closes too.
 TEST(ContactDamping, PileWorkEqualsStoredKineticAndDissipatedEnergy) {
-  const std::string scene = "name: block\n"
-                            "lattice: {spacing: 0.01}\n"
-                            "materials:\n"
-                            "  ice: {model: pmb, density: 900, youngs_modulus: 120e6}\n"
-                            "bodies:\n"
-                            "  - name: ice\n"
-                            "    material: ice\n"
-                            "    shape: {type: box, min: [0, 0, 0], max: [0.08, 0.06, 0.03]}\n"
-                            "  - name: pile\n"
-                            "    rigid: true\n"
-                            "    shape: {type: cylinder, base: [-0.02, 0.03, -0.01], axis: z, "
-                            "radius: 0.02, length: 0.05}\n"
-                            "    motion: {velocity: [2, 0, 0]}\n"
-                            "contact: {damping_ratio: 0.5}\n"
-                            "time: {dt: 2e-7, steps: 1}\n";
-  Solver s(MPI_COMM_SELF, parse_scene(scene, "block"));
+  Solver s(MPI_COMM_SELF,
+           parse_scene(pushed_block_scene("contact: {damping_ratio: 0.5}\n"), "block"));
   ContactTerm* c = contact_of(s);
   ASSERT_NE(c, nullptr);
   double last_work = 0.0, last_dissipated = 0.0;
