@@ -1,0 +1,91 @@
+#!/usr/bin/python3
+"""jobs/run-local --rebalance with the real solver: when the short case ends, the long one is
+stopped with a checkpoint and continued on both cores, and it ends with the same per-point
+fields, bitwise, as the same case run alone on one rank (icepd restarts on any rank count)."""
+import json
+import os
+import shutil
+import subprocess
+import tempfile
+import unittest
+
+import h5py
+import numpy as np
+
+import icepd_testlib as lib
+
+BIN = os.environ.get("ICEPD_BIN", os.path.join(lib.SOURCE_DIR, "build", "icepd"))
+SCENE = os.path.join(lib.SOURCE_DIR, "tests", "reliability", "scenes", "corr-pile.yaml")
+LONG, SHORT = 3000, 60  # steps of the two cases
+FIXED = ["output.history_every=10", "output.fields_every=500", "output.progress_seconds=0.2",
+         "checkpoint={every_steps: 100000}"]
+FIELDS = ("displacement", "velocity", "damage", "von_mises_stress")
+
+
+def launcher():
+    m = os.environ.get("ICEPD_MPIEXEC")
+    if m and shutil.which(m.split()[0]):
+        return m
+    return "mpirun"
+
+
+def fields(run_dir):
+    with h5py.File(os.path.join(run_dir, "fields.h5"), "r") as f:
+        return {(g, n): f[g][n][()] for g in f if g.startswith("step_") for n in FIELDS}
+
+
+@unittest.skipUnless(os.access(BIN, os.X_OK) and shutil.which(launcher().split()[0]),
+                     "needs the icepd binary (ICEPD_BIN) and mpirun")
+class Rebalance(unittest.TestCase):
+    def setUp(self):
+        self.tmp = tempfile.TemporaryDirectory()
+        self.sweep = os.path.join(self.tmp.name, "sweep")
+        cmd = [lib.PY, os.path.join(lib.JOBS, "sweep-generate"), SCENE, "--out", self.sweep,
+               "--param", "time.steps", "--values", str(LONG), str(SHORT)]
+        for kv in FIXED:
+            k, v = kv.split("=", 1)
+            cmd += ["--param", k, "--values", v]
+        p = subprocess.run(cmd, capture_output=True, text=True, timeout=60)
+        self.assertEqual(p.returncode, 0, p.stderr)
+        self.cases = lib.read_text(os.path.join(self.sweep, "cases.txt")).split()
+        self.assertEqual(len(self.cases), 2)
+
+    def tearDown(self):
+        self.tmp.cleanup()
+
+    def test_long_case_moves_to_both_cores_and_keeps_its_bits(self):
+        env = lib.tool_env(ICEPD_BIN=BIN, ICEPD_MPIEXEC=launcher(), ICEPD_ANALYZE="0")
+        p = subprocess.run([os.path.join(lib.JOBS, "run-local"), self.sweep, "-k", "2",
+                            "--rebalance", "--no-summary"],
+                           capture_output=True, text=True, env=env, timeout=900)
+        self.assertEqual(p.returncode, 0, p.stdout + p.stderr)
+        long_case = [c for c in self.cases
+                     if "time.steps=%d" % LONG in lib.read_text(
+                         os.path.join(self.sweep, c, "overrides"))][0]
+        out = os.path.join(self.sweep, long_case, "out")
+        self.assertIn("stopping it with a checkpoint to continue on 2 ranks", p.stdout)
+        self.assertIn("continuing from its latest checkpoint on 2 rank(s)", p.stdout)
+        log = lib.read_text(os.path.join(self.sweep, long_case, "solver.log"))
+        self.assertIn("stopped by SIGUSR1", log)
+        with open(os.path.join(out, "run.json")) as f:
+            run = json.load(f)
+        self.assertEqual(run["ranks"], 2)
+        self.assertEqual(run["steps"], LONG)
+
+        alone = os.path.join(self.tmp.name, "alone")
+        sets = []
+        for kv in ["time.steps=%d" % LONG] + FIXED:
+            sets += ["--set", kv]
+        r = subprocess.run([BIN, "run", SCENE, "-o", alone, "--quiet"] + sets,
+                           capture_output=True, text=True, env=env, timeout=900)
+        self.assertEqual(r.returncode, 0, r.stderr)
+        a, b = fields(alone), fields(out)
+        self.assertEqual(sorted(a), sorted(b))
+        self.assertEqual(len(a), (LONG // 500) * len(FIELDS))
+        self.assertGreater(np.mean(a[("step_%08d" % LONG, "damage")]), 0.01)  # it fractured
+        for key in a:
+            self.assertTrue(np.array_equal(a[key], b[key]), "%s %s differs" % key)
+
+
+if __name__ == "__main__":
+    unittest.main()
