@@ -62,8 +62,8 @@ class RunLocal(unittest.TestCase):
         table = lib.read_text(os.path.join(self.sweep, "table1.md"))
         self.assertIn("1.3848", table)  # paper value next to the 50 mm/s case
         self.assertIn("4.6342", table)
-        self.assertTrue(os.path.getsize(os.path.join(
-            self.sweep, "figures", "delta_over_h_vs_velocity.png")) > 1000)
+        for fig in ("delta_over_h_vs_velocity.png", "frequency_vs_velocity.png"):
+            self.assertTrue(os.path.getsize(os.path.join(self.sweep, "figures", fig)) > 1000)
 
         p2 = self.run_local("-k", "2")
         self.assertEqual(p2.returncode, 0, p2.stdout + p2.stderr)

@@ -186,3 +186,28 @@ def delta_ratio_vs_velocity(rows, path):
     ax.legend(loc="best", fontsize=8)
     ax.set_title("Damage zone length ratio vs velocity (cf. paper Fig. 24)")
     return _save(fig, path)
+
+
+def frequency_vs_velocity(rows, path):
+    """Characteristic frequency vs pile velocity with error bars, and the lines f = v / (r h)
+    of the paper's delta/h band r = 0.15-0.2 (delta = v / f) for the cases' thickness."""
+    fig, ax = plt.subplots(figsize=(7, 4.5))
+    v = np.array([r["velocity_m_s"] for r in rows], dtype=float)
+    f = np.array([r["frequency_Hz"] for r in rows], dtype=float)
+    e = np.array([r.get("frequency_uncertainty_Hz") or 0 for r in rows], dtype=float)
+    h = np.array([r.get("thickness_m") or np.nan for r in rows], dtype=float)
+    vmax = max(1.1, float(np.nanmax(v)) * 1.1 if v.size else 1.1)
+    if np.isfinite(h).any():
+        hh = float(np.nanmedian(h))
+        vv = np.linspace(0.0, vmax, 50)
+        ax.fill_between(vv * 1e3, vv / (0.20 * hh), vv / (0.15 * hh), color="C2", alpha=0.15,
+                        label="f = v / (δ/h · h), δ/h = 0.15-0.2 (paper), h = %g m" % hh)
+    ax.errorbar(v * 1e3, f, yerr=e, fmt="o", color="C0", capsize=3, label="icepd")
+    ax.set_xlabel("pile velocity (mm/s)")
+    ax.set_ylabel("characteristic frequency f (Hz)")
+    ax.set_xlim(0, vmax * 1e3)
+    ax.set_ylim(0, None)
+    ax.grid(alpha=0.3)
+    ax.legend(loc="best", fontsize=8)
+    ax.set_title("Characteristic ice-failure frequency vs velocity (cf. paper Figs. 17-23)")
+    return _save(fig, path)

@@ -146,6 +146,10 @@ def write(sweep_dir, rows, figures=True):
         os.makedirs(fdir, exist_ok=True)
         out.append(figs.delta_ratio_vs_velocity(good, os.path.join(
             fdir, "delta_over_h_vs_velocity.png")))
+        with_f = [r for r in good if r.get("frequency_Hz") is not None]
+        if with_f:
+            out.append(figs.frequency_vs_velocity(with_f, os.path.join(
+                fdir, "frequency_vs_velocity.png")))
     return out
 
 
@@ -155,7 +159,8 @@ def run(argv=None):
         description="Summarise a sweep: reads SWEEP_DIR/<case>/out/analysis.json (or "
                     "SWEEP_DIR/<case>/analysis.json), running icepd-analyze where it is "
                     "missing; writes SWEEP_DIR/summary.csv, SWEEP_DIR/table1.md and "
-                    "SWEEP_DIR/figures/delta_over_h_vs_velocity.png. Exit status 1 if any "
+                    "SWEEP_DIR/figures/delta_over_h_vs_velocity.png and "
+                    "frequency_vs_velocity.png. Exit status 1 if any "
                     "case has no result (the files are still written).")
     p.add_argument("sweep_dir", metavar="SWEEP_DIR")
     p.add_argument("--no-analyze", action="store_true",
