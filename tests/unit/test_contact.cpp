@@ -106,6 +106,19 @@ std::string pushed_block_scene(const std::string& contact) {
          contact + "time: {dt: 2e-7, steps: 1}\n";
 }
 
+// The energies of the pushed block's current state and the pile's work so far (J).
+struct BlockEnergies {
+  double strain = 0.0, kinetic = 0.0, contact = 0.0, work = 0.0;
+};
+BlockEnergies energies(Solver& s, const ContactTerm& c) {
+  BlockEnergies e;
+  e.strain = s.strain_energy(); // also evaluates the contact energy
+  e.kinetic = s.kinetic_energy();
+  e.contact = c.contact_energy();
+  e.work = c.external_work();
+  return e;
+}
+
 } // namespace
 
 TEST(Contact, ShellParametersFollowThePaper) {
@@ -278,14 +291,11 @@ TEST(Contact, PileWorkEqualsStoredAndKineticEnergy) {
   double peak_contact = 0.0, last_work = 0.0;
   for (int chunk = 0; chunk < 30; ++chunk) {
     s.advance(200);
-    const double strain = s.strain_energy(); // also evaluates the contact energy
-    const double kinetic = s.kinetic_energy();
-    const double contact = c->contact_energy();
-    const double work = c->external_work();
-    peak_contact = std::max(peak_contact, contact);
-    last_work = work;
-    if (work > 1e-6)
-      EXPECT_NEAR(work, kinetic + strain + contact, 0.01 * work) << "chunk " << chunk;
+    const BlockEnergies e = energies(s, *c);
+    peak_contact = std::max(peak_contact, e.contact);
+    last_work = e.work;
+    if (e.work > 1e-6)
+      EXPECT_NEAR(e.work, e.kinetic + e.strain + e.contact, 0.01 * e.work) << "chunk " << chunk;
   }
   EXPECT_GT(last_work, 1e-3); // the pile did push the block
   EXPECT_GT(peak_contact, 0.0);
@@ -337,18 +347,16 @@ TEST(ContactDamping, PileWorkEqualsStoredKineticAndDissipatedEnergy) {
   }
   for (int chunk = 0; chunk < 30; ++chunk) {
     s.advance(200);
-    const double strain = s.strain_energy(); // also evaluates the contact energy
-    const double kinetic = s.kinetic_energy();
-    const double contact = c->contact_energy();
-    const double work = c->external_work();
+    const BlockEnergies e = energies(s, *c);
     const double dissipated = c->dissipated_energy();
-    last_work = work;
+    last_work = e.work;
     last_dissipated = dissipated;
-    if (work > 1e-6)
-      EXPECT_NEAR(work, kinetic + strain + contact + dissipated, 0.01 * work) << "chunk " << chunk;
+    if (e.work > 1e-6)
+      EXPECT_NEAR(e.work, e.kinetic + e.strain + e.contact + dissipated, 0.01 * e.work)
+          << "chunk " << chunk;
     const EnergyLedger::Balance b =
-        s.energy_ledger().balance(s.energy_ledger().local_prescribed_kinetic(s.velocity()), kinetic,
-                                  strain, contact, s.terms());
+        s.energy_ledger().balance(s.energy_ledger().local_prescribed_kinetic(s.velocity()),
+                                  e.kinetic, e.strain, e.contact, s.terms());
     s.restore_state();
     EXPECT_EQ(b.dissipated, dissipated); // one rank: the ledger books the term's sum
     EXPECT_LT(b.error, 0.01) << "chunk " << chunk;
