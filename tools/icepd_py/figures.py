@@ -208,6 +208,6 @@ def frequency_vs_velocity(rows, path):
     ax.set_xlim(0, vmax * 1e3)
     ax.set_ylim(0, None)
     ax.grid(alpha=0.3)
-    ax.legend(loc="best", fontsize=8)
+    ax.legend(loc="upper left", fontsize=8)
     ax.set_title("Characteristic ice-failure frequency vs velocity (cf. paper Figs. 17-23)")
     return _save(fig, path)
