@@ -16,9 +16,11 @@ import icepd_testlib as lib
 
 BIN = os.environ.get("ICEPD_BIN", os.path.join(lib.SOURCE_DIR, "build", "icepd"))
 SCENE = os.path.join(lib.SOURCE_DIR, "tests", "reliability", "scenes", "corr-pile.yaml")
-LONG, SHORT = 3000, 60  # steps of the two cases
-FIXED = ["output.history_every=10", "output.fields_every=500", "output.progress_seconds=0.2",
-         "checkpoint={every_steps: 100000}"]
+# Steps of the two cases: the long one must still be running, with a progress line out, when
+# the short one ends, whatever the machine's speed (3000 steps took under 2 s on a fast box).
+LONG, SHORT, FIELDS_EVERY = 20000, 60, 5000
+FIXED = ["output.history_every=10", "output.fields_every=%d" % FIELDS_EVERY,
+         "output.progress_seconds=0.2", "checkpoint={every_steps: 1000000}"]
 FIELDS = ("displacement", "velocity", "damage", "von_mises_stress")
 
 
@@ -81,7 +83,7 @@ class Rebalance(unittest.TestCase):
         self.assertEqual(r.returncode, 0, r.stderr)
         a, b = fields(alone), fields(out)
         self.assertEqual(sorted(a), sorted(b))
-        self.assertEqual(len(a), (LONG // 500) * len(FIELDS))
+        self.assertEqual(len(a), (LONG // FIELDS_EVERY) * len(FIELDS))
         self.assertGreater(np.mean(a[("step_%08d" % LONG, "damage")]), 0.01)  # it fractured
         for key in a:
             self.assertTrue(np.array_equal(a[key], b[key]), "%s %s differs" % key)
