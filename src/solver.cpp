@@ -50,15 +50,19 @@ struct CallbackContext {
   std::exception_ptr error;
 };
 
-PetscErrorCode rhs_momentum(TS, PetscReal t, Vec q, Vec accel, void* ctx) {
-  auto* c = static_cast<CallbackContext*>(ctx);
+// The momentum RHS for both callbacks; velocity null = the TS solution's.
+PetscErrorCode acceleration(CallbackContext* c, PetscReal t, Vec q, Vec accel, Vec velocity) {
   try {
-    c->solver->compute_acceleration(t, q, accel, false);
+    c->solver->compute_acceleration(t, q, accel, false, velocity);
   } catch (...) {
     c->error = std::current_exception();
     return PETSC_ERR_USER;
   }
   return 0;
+}
+
+PetscErrorCode rhs_momentum(TS, PetscReal t, Vec q, Vec accel, void* ctx) {
+  return acceleration(static_cast<CallbackContext*>(ctx), t, q, accel, nullptr);
 }
 
 PetscErrorCode rhs_position(TS, PetscReal, Vec p, Vec qdot, void*) {
@@ -79,13 +83,7 @@ PetscErrorCode rhs_full(TS, PetscReal t, Vec X, Vec F, void* ctx) {
   PetscCall(VecGetSubVector(F, c->is_u, &fu));
   PetscCall(VecGetSubVector(F, c->is_v, &fv));
   PetscCall(VecCopy(xv, fu));
-  PetscErrorCode err = 0;
-  try {
-    c->cb->solver->compute_acceleration(t, xu, fv, false, xv);
-  } catch (...) {
-    c->cb->error = std::current_exception();
-    err = PETSC_ERR_USER;
-  }
+  const PetscErrorCode err = acceleration(c->cb, t, xu, fv, xv);
   PetscCall(VecRestoreSubVector(X, c->is_u, &xu));
   PetscCall(VecRestoreSubVector(X, c->is_v, &xv));
   PetscCall(VecRestoreSubVector(F, c->is_u, &fu));
@@ -407,14 +405,18 @@ bool Solver::at_sampled_state(Vec q) const {
   return all == 1;
 }
 
-void Solver::finish_sample() {
-  if (!pending_sample_) return;
+void Solver::evaluate_diagnostic(double time, Vec u) {
   Vec scratch;
-  check(VecDuplicate(sampled_u_, &scratch), "VecDuplicate");
-  // The TS solution's velocity is still the sampled one: symplectic schemes drift u first.
-  evaluate(sampled_time_, sampled_u_, scratch, true);
+  check(VecDuplicate(u, &scratch), "VecDuplicate");
+  evaluate(time, u, scratch, true);
   --force_evaluations; // a diagnostic evaluation, not a step's
   check(VecDestroy(&scratch), "VecDestroy");
+}
+
+void Solver::finish_sample() {
+  if (!pending_sample_) return;
+  // The TS solution's velocity is still the sampled one: symplectic schemes drift u first.
+  evaluate_diagnostic(sampled_time_, sampled_u_);
   const std::function<void()> complete = std::move(pending_sample_);
   pending_sample_ = nullptr;
   complete();
@@ -518,14 +520,11 @@ double Solver::kinetic_energy() const {
 }
 
 double Solver::strain_energy() {
-  Vec q, scratch;
+  Vec q;
   check(VecGetSubVector(X_, is_u_, &q), "VecGetSubVector");
-  check(VecDuplicate(q, &scratch), "VecDuplicate");
   double t = 0.0;
   check(TSGetTime(ts_, &t), "TSGetTime");
-  evaluate(t, q, scratch, true);
-  --force_evaluations; // a diagnostic evaluation, not a step's
-  check(VecDestroy(&scratch), "VecDestroy");
+  evaluate_diagnostic(t, q);
   check(VecRestoreSubVector(X_, is_u_, &q), "VecRestoreSubVector");
   double total = 0.0;
   MPI_Allreduce(&last_energy, &total, 1, MPI_DOUBLE, MPI_SUM, comm_);

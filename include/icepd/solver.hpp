@@ -115,6 +115,8 @@ public:
 private:
   // The force evaluation itself (compute_acceleration without the deferred sample).
   void evaluate(double time, Vec q, Vec accel, bool want_energy, Vec velocity = nullptr);
+  // An evaluation at u with energies that is not a step's (not counted in force_evaluations).
+  void evaluate_diagnostic(double time, Vec u);
   // History samples and field snapshots without an extra force evaluation (run()): output
   // taken after step n saves its state's u and lets the first evaluation of step n + 1, which
   // with symplectic Euler (or RK) is at exactly that u, supply the energies, broken bonds,
