@@ -63,22 +63,19 @@ if(ICEPD_SANITIZE)
   add_link_options(${ICEPD_SAN})
 endif()
 
-configure_file(include/icepd/version.hpp.in ${CMAKE_BINARY_DIR}/generated/icepd/version.hpp)
+configure_file(include/icepd/core/version.hpp.in ${CMAKE_BINARY_DIR}/generated/icepd/core/version.hpp)
 
-file(GLOB ICEPD_CORE_SOURCES CONFIGURE_DEPENDS ${CMAKE_SOURCE_DIR}/src/*.cpp)
-list(REMOVE_ITEM ICEPD_CORE_SOURCES ${CMAKE_SOURCE_DIR}/src/main.cpp)
-add_library(icepd_core STATIC ${ICEPD_CORE_SOURCES})
-target_include_directories(icepd_core PUBLIC ${CMAKE_SOURCE_DIR}/include
-                                             ${CMAKE_BINARY_DIR}/generated)
-target_include_directories(icepd_core SYSTEM PUBLIC ${METIS_INCLUDE_DIR} ${HDF5_INCLUDE_DIRS})
-target_link_libraries(icepd_core PUBLIC MPI::MPI_CXX PkgConfig::PETSC PkgConfig::YAMLCPP
-                                        ${METIS_LIBRARY} ${HDF5_C_LIBRARIES} Eigen3::Eigen)
-target_compile_options(icepd_core PRIVATE ${ICEPD_WARNINGS} ${ICEPD_OPT})
-target_compile_options(icepd_core PUBLIC $<$<CONFIG:Release>:-O3>)
+# The third-party libraries and include paths every layer builds against.
+add_library(icepd_deps INTERFACE)
+target_include_directories(icepd_deps INTERFACE ${CMAKE_SOURCE_DIR}/include
+                                                ${CMAKE_BINARY_DIR}/generated)
+target_include_directories(icepd_deps SYSTEM INTERFACE ${METIS_INCLUDE_DIR} ${HDF5_INCLUDE_DIRS})
+target_link_libraries(icepd_deps INTERFACE MPI::MPI_CXX PkgConfig::PETSC PkgConfig::YAMLCPP
+                                           ${METIS_LIBRARY} ${HDF5_C_LIBRARIES} Eigen3::Eigen)
+target_compile_options(icepd_deps INTERFACE $<$<CONFIG:Release>:-O3>)
 
-add_executable(icepd src/main.cpp)
-target_link_libraries(icepd PRIVATE icepd_core)
-target_compile_options(icepd PRIVATE ${ICEPD_WARNINGS})
+# src/<folder>/ -> icepd_<folder>, one direction only (src/CMakeLists.txt).
+add_subdirectory(src)
 
 if(ICEPD_TESTS)
   enable_testing()

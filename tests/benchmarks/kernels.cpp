@@ -5,8 +5,8 @@
 // Counters: bond_evals/s counts every bond of every owned point (each bond from both ends), the
 // figure LAMMPS and run-plate report. Run: build-x/tests/benchmarks/icepd_kernels
 // [--benchmark_filter=pmb] [--plate_points=small] (ICEPD_SOURCE_DIR locates the scene).
-#include "icepd/contact.hpp"
-#include "icepd/solver.hpp"
+#include "icepd/models/contact.hpp"
+#include "icepd/run/solver.hpp"
 
 #include <benchmark/benchmark.h>
 #include <mpi.h>

@@ -1,6 +1,6 @@
 // libFuzzer target: any byte string given to the scene parser either parses or throws
 // InputError with a one-line message; no crash, hang, leak or undefined behaviour.
-#include "icepd/scene.hpp"
+#include "icepd/scene/scene.hpp"
 
 #include <cstddef>
 #include <cstdint>

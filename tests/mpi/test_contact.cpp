@@ -1,8 +1,8 @@
 // Contact on 1, 2 and 3 ranks: every rank holds the rigid points as ghosts, each ice point's
 // contact sum runs over rigid points in scene-id order, so a run on MPI_COMM_WORLD matches
 // the same run on one rank (MPI_COMM_SELF) bitwise; the body force matches to round-off.
-#include "icepd/contact.hpp"
-#include "icepd/solver.hpp"
+#include "icepd/models/contact.hpp"
+#include "icepd/run/solver.hpp"
 
 #include <gtest/gtest.h>
 

@@ -1,8 +1,8 @@
 // The correspondence term on a partitioned Domain (ctest runs this on 1, 2 and 3 ranks):
 // ghost A / E exchanges give F exact at every owned point, zero interior force, and the same
 // bond-breaking decisions and forces as one rank owning everything (bitwise).
-#include "icepd/correspondence.hpp"
-#include "icepd/solver.hpp"
+#include "icepd/models/correspondence.hpp"
+#include "icepd/run/solver.hpp"
 
 #include <gtest/gtest.h>
 #include <mpi.h>

@@ -1,7 +1,7 @@
 // Ownership and ghost completeness of the distributed Domain, on whatever rank count ctest
 // launches (1, 2, 3).
-#include "icepd/domain.hpp"
-#include "icepd/solver.hpp"
+#include "icepd/domain/domain.hpp"
+#include "icepd/run/solver.hpp"
 #include "scenes.hpp"
 
 #include <gtest/gtest.h>

@@ -1,7 +1,7 @@
 // Small scene texts shared by the C++ tests.
 #pragma once
 
-#include "icepd/scene.hpp"
+#include "icepd/scene/scene.hpp"
 
 #include <string>
 

@@ -1,9 +1,9 @@
 // Contact term (paper Eq. 17-20): sign, range, action-reaction to the last bit, stable step,
 // and two-body collisions checked against the closed-form spring collision (an ice point hit
 // by an infinitely massive rigid point: closest approach from energy, rebound at 2 v).
-#include "icepd/contact.hpp"
-#include "icepd/solver.hpp"
-#include "icepd/stability.hpp"
+#include "icepd/models/contact.hpp"
+#include "icepd/run/solver.hpp"
+#include "icepd/run/stability.hpp"
 
 #include <gtest/gtest.h>
 

@@ -3,8 +3,8 @@
 // Poisson contraction of a relaxed stretched block, the bar wave speed sqrt(E / rho), the
 // equivalent-strain (Eq. 9) and critical-stretch failure thresholds computed here by hand,
 // unsupported points, zero-energy modes with and without stabilisation, and the stable dt.
-#include "icepd/correspondence.hpp"
-#include "icepd/solver.hpp"
+#include "icepd/models/correspondence.hpp"
+#include "icepd/run/solver.hpp"
 
 #include <gtest/gtest.h>
 

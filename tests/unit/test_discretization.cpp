@@ -1,5 +1,5 @@
 // Lattice and family construction checked against counts computed independently here.
-#include "icepd/discretization.hpp"
+#include "icepd/domain/discretization.hpp"
 #include "scenes.hpp"
 
 #include <gtest/gtest.h>

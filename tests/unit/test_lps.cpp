@@ -2,8 +2,8 @@
 // equilibrium of interior points under affine deformation (symmetry of the family), the energy
 // density against linear elasticity 1/2 eps:C:eps, the time-step bound against the measured
 // largest eigenvalue of the operator, bond breaking, and the thin-bar wave speed sqrt(E / rho).
-#include "icepd/lps.hpp"
-#include "icepd/solver.hpp"
+#include "icepd/models/lps.hpp"
+#include "icepd/run/solver.hpp"
 
 #include <gtest/gtest.h>
 

@@ -1,6 +1,6 @@
 // PMB physics against independent answers: energy conservation of the symplectic integrators
 // and the longitudinal wave speed.
-#include "icepd/solver.hpp"
+#include "icepd/run/solver.hpp"
 #include "scenes.hpp"
 
 #include <gtest/gtest.h>

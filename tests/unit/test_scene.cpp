@@ -1,5 +1,5 @@
 // Scene parser: values, defaults, overrides, and one-line errors with file:line and key path.
-#include "icepd/scene.hpp"
+#include "icepd/scene/scene.hpp"
 
 #include <gtest/gtest.h>
 

@@ -10,9 +10,9 @@
 //
 // prints one CSV line per P: parts,points,method,ghost_max,ghost_mean,neighbours_max,
 // boundary_mean,owned_mean,imbalance.
-#include "icepd/discretization.hpp"
-#include "icepd/partition.hpp"
-#include "icepd/scene.hpp"
+#include "icepd/domain/discretization.hpp"
+#include "icepd/domain/partition.hpp"
+#include "icepd/scene/scene.hpp"
 
 #include <mpi.h>
 

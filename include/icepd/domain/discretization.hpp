@@ -1,0 +1,69 @@
+// Discretization: bodies -> material points on a simple cubic lattice, and families (bonds)
+// within the horizon found with a cell list. Scene id = index of a point in the PointCloud;
+// it is the same on every rank and for every rank count.
+#pragma once
+
+#include "icepd/scene/scene.hpp"
+
+#include <cstdint>
+#include <vector>
+
+namespace icepd {
+
+struct PointCloud {
+  long size = 0;
+  std::vector<double> position; // 3 * size, reference configuration (m)
+  std::vector<int> body;        // body index in Scene::bodies
+  std::vector<double> volume;   // m^3 (dx^3)
+  std::vector<long> body_first; // points of body b are [body_first[b], body_first[b+1])
+
+  const double* x(long id) const { return &position[3 * id]; }
+};
+
+// Points at the centres of the lattice cells of size dx that fill each shape. Box: round(L/dx)
+// cells per side starting at min; cylinder: the cells of its bounding box whose centre lies
+// within the radius. Throws InputError for a body with no points.
+PointCloud discretize(const Scene& scene);
+
+// Families in CSR: neighbours of rows[k] are neighbors[offsets[k] .. offsets[k+1]), scene ids
+// sorted ascending. Bonds join points of the same deformable body with |xi| <= horizon (with a
+// relative tolerance of 1e-9 so lattice points at exactly delta are in, independent of rounding).
+// Rigid bodies have empty families.
+struct Families {
+  std::vector<long> offsets{0};
+  std::vector<long> neighbors;
+  long rows() const { return static_cast<long>(offsets.size()) - 1; }
+  long size(long k) const { return offsets[k + 1] - offsets[k]; }
+};
+Families build_families(const Scene& scene, const PointCloud& cloud, const std::vector<long>& rows);
+
+// Uniform grid of cells of at least `cell` size over a set of points: cell lists for
+// neighbour and contact search.
+class CellGrid {
+public:
+  CellGrid(const double* positions, long count, double cell);
+  // Calls visit(id) for every point id stored in cells within `reach` cells of point p.
+  template <class F> void for_each_near(const double* p, int reach, F&& visit) const {
+    long c[3];
+    for (int a = 0; a < 3; ++a) c[a] = coord(p[a], a);
+    for (long k = c[2] - reach; k <= c[2] + reach; ++k) {
+      if (k < 0 || k >= dims_[2]) continue;
+      for (long j = c[1] - reach; j <= c[1] + reach; ++j) {
+        if (j < 0 || j >= dims_[1]) continue;
+        for (long i = c[0] - reach; i <= c[0] + reach; ++i) {
+          if (i < 0 || i >= dims_[0]) continue;
+          const long cell = (k * dims_[1] + j) * dims_[0] + i;
+          for (long q = start_[cell]; q < start_[cell + 1]; ++q) visit(ids_[q]);
+        }
+      }
+    }
+  }
+
+private:
+  long coord(double v, int axis) const;
+  double origin_[3]{}, inv_cell_ = 1.0;
+  long dims_[3]{1, 1, 1};
+  std::vector<long> start_, ids_;
+};
+
+} // namespace icepd

@@ -1,0 +1,115 @@
+// Domain: what one rank holds of the discretized scene after partitioning. Owned points are
+// numbered 0..n_owned-1 (PETSc numbering: petsc_first + local index), ordered along a Morton
+// curve for locality; ghosts follow as n_owned..n_local-1, sorted by scene id. This is exactly
+// the local form of a PETSc ghosted Vec. Bonds of owned points are CSR with 32-bit local
+// neighbour indices, each family sorted by the neighbours' scene ids (the fixed summation
+// order that makes results independent of the partition).
+#pragma once
+
+#include "icepd/domain/discretization.hpp"
+#include "icepd/domain/partition.hpp"
+#include "icepd/scene/scene.hpp"
+
+#include <petscao.h>
+#include <petscvec.h>
+
+#include <cstdint>
+#include <map>
+#include <vector>
+
+namespace icepd {
+
+class Domain {
+public:
+  // Collective. extra_ghosts: scene ids every rank must hold as ghosts if not owned (the
+  // points of rigid bodies, needed by the contact pass).
+  Domain(MPI_Comm comm, const Scene& scene, const PointCloud& cloud, const std::vector<int>& owner,
+         const std::vector<long>& extra_ghosts);
+  ~Domain();
+  Domain(const Domain&) = delete;
+  Domain& operator=(const Domain&) = delete;
+
+  MPI_Comm comm = MPI_COMM_NULL;
+  int rank = 0, ranks = 1;
+  long n_global = 0;
+  long n_owned = 0, n_ghost = 0;
+  long petsc_first = 0;
+  long n_local() const { return n_owned + n_ghost; }
+
+  // Per local point (owned then ghost).
+  std::vector<long> scene_id;
+  std::vector<double> x; // 3 per point, reference position
+  std::vector<int> body;
+  std::vector<double> volume;
+
+  // Bonds of owned points.
+  std::vector<long> bond_offset;           // n_owned + 1
+  std::vector<std::int32_t> bond_neighbor; // local index of the other end
+  std::vector<std::uint8_t> bond_intact;   // 1 = intact, 0 = broken (irreversible)
+  long n_bonds() const { return static_cast<long>(bond_neighbor.size()); }
+
+  // Bond length |xi| (m), stored compactly: a lattice has few distinct |xi| (175 on the
+  // benchmark plate, rounding variants included), so each bond keeps a 1-byte class into
+  // length_table, which holds the exact doubles sqrt(dx^2 + dy^2 + dz^2) of the reference
+  // positions. A scene with more than 256 distinct lengths on a rank (an irregular point cloud)
+  // leaves bond_length_class empty and keeps one double per bond in bond_length_unclassed.
+  std::vector<std::uint8_t> bond_length_class; // n_bonds + 8: 8-byte vector loads stay inside
+  std::vector<double> length_table;            // distinct lengths, ascending (empty: unclassed)
+  std::vector<double> bond_length_unclassed;   // per bond, only when unclassed
+  bool bond_lengths_classed() const { return !bond_length_class.empty(); }
+  double bond_length(long b) const {
+    return bond_length_class.empty() ? bond_length_unclassed[static_cast<std::size_t>(b)]
+                                     : length_table[bond_length_class[static_cast<std::size_t>(b)]];
+  }
+  // The same lookup as a value for kernels: length[b] reads class + table or the plain array.
+  struct BondLengths {
+    const std::uint8_t* length_class = nullptr; // null: unclassed
+    const double* table = nullptr;              // length_table, or the per-bond array
+    double operator[](long b) const { return length_class ? table[length_class[b]] : table[b]; }
+  };
+  BondLengths bond_lengths() const {
+    return bond_length_class.empty() ? BondLengths{nullptr, bond_length_unclassed.data()}
+                                     : BondLengths{bond_length_class.data(), length_table.data()};
+  }
+  // Bytes this rank's Domain keeps per bond (neighbour, length, intact flag).
+  double bytes_per_bond() const;
+  long global_bonds() const; // collective
+
+  // Damage per owned point: broken fraction of its initial family (0 for empty families).
+  void damage(std::vector<double>& out) const;
+
+  // Vec with block size bs, n_owned blocks here, ghosts for this rank's ghost points.
+  Vec make_ghosted(int bs) const;
+  // Current positions x + u of every local point as padded rows (x, y, z, 0): the layout the
+  // vector bond kernels load with one 256-bit read per neighbour. y4 holds 4 * n_local().
+  void padded_positions(const double* u, double* y4) const;
+  // Plain (unghosted) Vec with the same parallel layout.
+  Vec make_global(int bs) const;
+  // Natural (scene-id) order block of this rank, for output and checkpoints.
+  long natural_first = 0, natural_rows = 0;
+  // Scatter a PETSc-ordered Vec of block size bs into a natural-ordered Vec (created here on
+  // first use, size natural_rows*bs) and return it (owned by the Domain; do not destroy).
+  Vec to_natural(Vec petsc_ordered, int bs);
+  // Reverse: natural-ordered values (natural_rows*bs) into a PETSc-ordered Vec.
+  void from_natural(const double* natural_values, int bs, Vec petsc_ordered);
+  // Owned values (bs per owned point, local order) -> this rank's natural block, and back.
+  std::vector<double> natural_block(const double* owned, int bs);
+  std::vector<double> owned_from_natural(const std::vector<double>& natural, int bs);
+  AO ao = nullptr; // scene id (application) <-> PETSc point index
+
+  const std::vector<PetscInt>& ghost_points() const { return ghost_petsc_; }
+
+private:
+  double reference_length(long i, long b) const; // |x_j - x_i| of bond b of owned point i
+  void build_bond_lengths();
+
+  std::vector<PetscInt> ghost_petsc_;
+  struct NaturalScatter {
+    Vec natural = nullptr;
+    VecScatter scatter = nullptr;
+  };
+  std::map<int, NaturalScatter> natural_;
+  NaturalScatter& natural_scatter(int bs, Vec like);
+};
+
+} // namespace icepd

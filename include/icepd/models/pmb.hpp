@@ -1,0 +1,35 @@
+// Bond-based prototype microelastic brittle model (Silling & Askari 2005).
+// Pair force density f = c s e V_j with micromodulus c = 18 k / (pi delta^4), stretch s.
+#pragma once
+
+#include "icepd/models/forces.hpp"
+
+namespace icepd {
+
+class PmbTerm : public ForceTerm {
+public:
+  PmbTerm(const Scene& scene, Domain& domain, std::size_t material);
+  std::string name() const override { return "pmb:" + material_name_; }
+  std::string describe() const override;
+  void add_forces(ForceInput& in) override;
+  double stable_dt() const override;
+  double micromodulus() const { return c_; }
+  double dissipated_energy() const override { return dissipated_; }
+  // dissipated_ is this rank's running sum: saved per rank (include/icepd/core/rank_values.hpp).
+  std::vector<double> checkpoint_state() const override;
+  void restore_checkpoint_state(const std::vector<double>& values) override;
+  double memory_bytes() const override;
+
+private:
+  Domain& d_;
+  std::string material_name_;
+  std::vector<std::int32_t> rows_;
+  double c_ = 0.0, density_ = 0.0, critical_stretch_ = 0.0;
+  bool failure_ = false;
+  double dissipated_ = 0.0;     // J, energy of the bond sides broken by this rank (energy balance)
+  std::vector<double> y_;       // work: current positions x + u, 4 per local point (x, y, z, 0)
+  double* y4_ = nullptr;        // y_ from its first 32-byte boundary
+  double uniform_volume_ = 0.0; // > 0 when every local point has this volume (no V_j gather)
+};
+
+} // namespace icepd

@@ -1,0 +1,110 @@
+// Checkpoint and restart: periodic and signal-triggered restart files written with parallel
+// HDF5 in a partition-independent layout (scene-id order), atomically (tmp, fsync, rename), and
+// the restart path that loads one into a Solver on any rank count. Layout and guarantees:
+// docs/reliability.md.
+#pragma once
+
+#include "icepd/scene/scene.hpp"
+
+#include <mpi.h>
+
+#include <memory>
+#include <string>
+#include <vector>
+
+namespace icepd {
+
+class Solver;
+class HistoryWriter;
+
+// Exit status of `icepd run` when a signal stopped it after writing a checkpoint (EX_TEMPFAIL:
+// "try again"; continue with --restart latest).
+constexpr int kExitCheckpointed = 75;
+
+// What a checkpoint holds besides the per-point and per-bond state.
+struct CheckpointInfo {
+  std::string path;
+  long step = 0;
+  double time = 0.0;
+  double dt = 0.0;
+  long history_rows = 0; // history rows written before this step's sample
+  long points = 0;
+  long bonds = 0;
+  std::string scene_yaml; // effective scene of the run that wrote it
+};
+
+// Step number encoded in a file name "checkpoint-<step>.h5", or -1 if the name is not one.
+long checkpoint_step_of(const std::string& file_name);
+// The newest complete checkpoint in dir ("" if none). Temporary files are never returned.
+std::string latest_checkpoint(const std::string& dir);
+// Resolve the --restart argument: "latest" means the newest checkpoint in output_dir. Throws
+// InputError (one line) if there is none or the file does not exist.
+// Collective: rank 0 decides, every rank gets the same path or the same error.
+std::string resolve_restart(MPI_Comm comm, const std::string& argument,
+                            const std::string& output_dir);
+
+// Empty if a checkpoint written for `written_scene_yaml` may be continued by `scene`, else the
+// reason (names the first differing key). Only description, time.end_time, time.steps,
+// output.* and checkpoint.* may differ.
+std::string scene_difference(const std::string& written_scene_yaml, const Scene& scene);
+
+// Collective: write the solver's current state as <dir>/checkpoint-<step>.h5 (atomically) and
+// delete all but the newest `keep` checkpoints. history_rows: meaningful on rank 0.
+std::string write_checkpoint(Solver& solver, const std::string& dir, long history_rows, long keep);
+
+// Collective: load a checkpoint into the solver (u, v, bond_intact, step, time) after checking
+// that it belongs to this scene; calls every term's on_restart. Throws InputError on mismatch.
+CheckpointInfo load_checkpoint(Solver& solver, const std::string& path);
+
+// Collective, after load_checkpoint: drop the history rows sampled at or after the checkpoint
+// step (the restarted run samples them again) and check the rows left match the checkpoint.
+void restart_history(Solver& solver, const CheckpointInfo& info, HistoryWriter& history);
+
+// "SIGTERM", "SIGUSR1", ...
+std::string describe_stop(int signal_number);
+
+// Run-time side: signal handlers, the schedule (every N steps / T minutes / on signal) and the
+// stop request, attached to the solver's TS as a post-step hook. Collective to construct.
+class CheckpointSchedule {
+public:
+  CheckpointSchedule(Solver& solver, const std::string& dir, HistoryWriter* history, bool quiet);
+  ~CheckpointSchedule();
+  CheckpointSchedule(const CheckpointSchedule&) = delete;
+  CheckpointSchedule& operator=(const CheckpointSchedule&) = delete;
+
+  // Called after every completed step (collective): writes a checkpoint when one is due and
+  // stops the TS after a signal.
+  void after_step(long step, double time);
+  bool stopped() const { return stopped_; }
+  int stop_signal() const { return stop_signal_; }
+  const std::string& last_checkpoint() const { return last_path_; }
+
+private:
+  Solver& solver_;
+  std::string dir_;
+  HistoryWriter* history_;
+  bool quiet_;
+  double last_wall_ = 0.0;
+  bool stopped_ = false;
+  int stop_signal_ = 0;
+  std::string last_path_;
+  long stall_step_ = -1; // test hook ICEPD_TEST_STALL_AT_STEP
+};
+
+// Install SIGTERM/SIGUSR1 handlers that only set a flag (restored by the destructor).
+class SignalFlag {
+public:
+  SignalFlag();
+  ~SignalFlag();
+  SignalFlag(const SignalFlag&) = delete;
+  SignalFlag& operator=(const SignalFlag&) = delete;
+  // Signal number received so far (0 = none). Local, async-signal-safe read.
+  static int pending();
+  static void clear();
+};
+
+// The command line that continues a run stopped by a signal: argv with --overwrite and any
+// --restart removed, -o DIR made explicit, and "--restart latest" appended; shell-quoted.
+std::string continue_command(int argc, char** argv, const std::string& output_dir);
+
+} // namespace icepd

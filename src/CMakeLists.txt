@@ -1,0 +1,45 @@
+# One static library per folder, linked in one direction only. A folder may include headers of
+# (and call) the folders listed after DEPENDS, and nothing else: src/layering.cmake checks the
+# #include lines of every source and header at configure time, so a wrong-way include fails
+# the configure step, naming the file, the line and the folders it may use.
+#
+#   app ─► run ─► models ─► domain ─► scene ─► core
+#           └───► io ─────────────────────────► core
+include(${CMAKE_CURRENT_SOURCE_DIR}/layering.cmake)
+
+icepd_layer(core
+  DEPENDS
+  SOURCES)
+icepd_layer(scene
+  DEPENDS core
+  SOURCES scene/scene.cpp)
+icepd_layer(domain
+  DEPENDS scene core
+  SOURCES domain/discretization.cpp domain/partition.cpp domain/domain.cpp)
+icepd_layer(io
+  DEPENDS core
+  SOURCES io/io.cpp)
+icepd_layer(models
+  DEPENDS domain scene core
+  SOURCES models/materials.cpp models/pmb.cpp models/lps.cpp models/correspondence.cpp
+          models/contact.cpp)
+icepd_layer(run
+  DEPENDS models io domain scene core
+  SOURCES run/solver.cpp run/stability.cpp run/checkpoint.cpp)
+icepd_layer(app
+  DEPENDS run models io domain scene core
+  SOURCES app/app.cpp)
+
+icepd_check_layering()
+
+add_executable(icepd app/main.cpp)
+target_link_libraries(icepd PRIVATE icepd_app)
+target_compile_options(icepd PRIVATE ${ICEPD_WARNINGS})
+set_target_properties(icepd PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR})
+
+# The same check on every build, so a wrong-way include added since the last configure fails
+# the build too (the configure-time check only runs when CMake re-runs).
+add_custom_target(icepd_layering ALL
+  COMMAND ${CMAKE_COMMAND} -DROOT=${CMAKE_SOURCE_DIR} -P ${CMAKE_CURRENT_SOURCE_DIR}/layering.cmake
+  COMMENT "Checking the include directions of src/ (src/layering.cmake)" VERBATIM)
+add_dependencies(icepd icepd_layering)

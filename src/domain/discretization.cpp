@@ -1,0 +1,138 @@
+#include "icepd/domain/discretization.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <string>
+
+namespace icepd {
+
+namespace {
+
+long cells_along(double length, double dx) {
+  return std::max(1L, std::lround(length / dx));
+}
+
+void add_box(const Shape& s, double dx, std::vector<double>& out) {
+  long n[3];
+  for (int a = 0; a < 3; ++a) n[a] = cells_along(s.max[a] - s.min[a], dx);
+  for (long k = 0; k < n[2]; ++k)
+    for (long j = 0; j < n[1]; ++j)
+      for (long i = 0; i < n[0]; ++i) {
+        out.push_back(s.min[0] + (static_cast<double>(i) + 0.5) * dx);
+        out.push_back(s.min[1] + (static_cast<double>(j) + 0.5) * dx);
+        out.push_back(s.min[2] + (static_cast<double>(k) + 0.5) * dx);
+      }
+}
+
+void add_cylinder(const Shape& s, double dx, std::vector<double>& out) {
+  const int ax = s.axis, a1 = (ax + 1) % 3, a2 = (ax + 2) % 3;
+  const long n_side = cells_along(2.0 * s.radius, dx);
+  const long n_axis = cells_along(s.length, dx);
+  const double half = 0.5 * static_cast<double>(n_side) * dx;
+  const double r2 = s.radius * s.radius * (1.0 + 1e-9);
+  for (long k = 0; k < n_axis; ++k)
+    for (long j = 0; j < n_side; ++j)
+      for (long i = 0; i < n_side; ++i) {
+        const double d1 = -half + (static_cast<double>(i) + 0.5) * dx;
+        const double d2 = -half + (static_cast<double>(j) + 0.5) * dx;
+        if (d1 * d1 + d2 * d2 > r2) continue;
+        double p[3];
+        p[ax] = s.base[ax] + (static_cast<double>(k) + 0.5) * dx;
+        p[a1] = s.base[a1] + d1;
+        p[a2] = s.base[a2] + d2;
+        out.insert(out.end(), p, p + 3);
+      }
+}
+
+} // namespace
+
+PointCloud discretize(const Scene& scene) {
+  PointCloud cloud;
+  const double dx = scene.spacing;
+  const double volume = dx * dx * dx;
+  cloud.body_first.push_back(0);
+  for (std::size_t b = 0; b < scene.bodies.size(); ++b) {
+    const Body& body = scene.bodies[b];
+    const std::size_t before = cloud.position.size();
+    if (body.shape.kind == ShapeKind::Box)
+      add_box(body.shape, dx, cloud.position);
+    else
+      add_cylinder(body.shape, dx, cloud.position);
+    const long added = static_cast<long>((cloud.position.size() - before) / 3);
+    if (added == 0)
+      scene.fail("bodies." + std::to_string(b) + ".shape",
+                 "expected a shape that holds at least one lattice point at spacing " +
+                     std::to_string(dx) + " m, found none");
+    cloud.body.insert(cloud.body.end(), static_cast<std::size_t>(added), static_cast<int>(b));
+    cloud.volume.insert(cloud.volume.end(), static_cast<std::size_t>(added), volume);
+    cloud.size += added;
+    cloud.body_first.push_back(cloud.size);
+  }
+  return cloud;
+}
+
+CellGrid::CellGrid(const double* positions, long count, double cell) {
+  double lo[3] = {0, 0, 0}, hi[3] = {0, 0, 0};
+  for (int a = 0; a < 3; ++a) {
+    lo[a] = count > 0 ? positions[a] : 0.0;
+    hi[a] = lo[a];
+  }
+  for (long p = 0; p < count; ++p)
+    for (int a = 0; a < 3; ++a) {
+      lo[a] = std::min(lo[a], positions[3 * p + a]);
+      hi[a] = std::max(hi[a], positions[3 * p + a]);
+    }
+  inv_cell_ = 1.0 / cell;
+  long total = 1;
+  for (int a = 0; a < 3; ++a) {
+    origin_[a] = lo[a];
+    dims_[a] = static_cast<long>(std::floor((hi[a] - lo[a]) * inv_cell_)) + 1;
+    total *= dims_[a];
+  }
+  std::vector<long> cell_of(static_cast<std::size_t>(count));
+  start_.assign(static_cast<std::size_t>(total + 1), 0);
+  for (long p = 0; p < count; ++p) {
+    const double* x = positions + 3 * p;
+    const long c = (coord(x[2], 2) * dims_[1] + coord(x[1], 1)) * dims_[0] + coord(x[0], 0);
+    cell_of[p] = c;
+    ++start_[c + 1];
+  }
+  for (long c = 0; c < total; ++c) start_[c + 1] += start_[c];
+  ids_.resize(static_cast<std::size_t>(count));
+  std::vector<long> fill(start_.begin(), start_.end() - 1);
+  for (long p = 0; p < count; ++p) ids_[fill[cell_of[p]]++] = p;
+}
+
+long CellGrid::coord(double v, int axis) const {
+  const long c = static_cast<long>(std::floor((v - origin_[axis]) * inv_cell_));
+  return std::clamp(c, 0L, dims_[axis] - 1);
+}
+
+Families build_families(const Scene& scene, const PointCloud& cloud,
+                        const std::vector<long>& rows) {
+  const double delta = scene.horizon();
+  const double reach2 = delta * delta * (1.0 + 1e-9);
+  const CellGrid grid(cloud.position.data(), cloud.size, delta * (1.0 + 1e-8));
+  Families fam;
+  fam.offsets.reserve(rows.size() + 1);
+  std::vector<long> found;
+  for (long id : rows) {
+    found.clear();
+    const int b = cloud.body[id];
+    if (!scene.bodies[b].rigid) {
+      const double* xi = cloud.x(id);
+      grid.for_each_near(xi, 1, [&](long other) {
+        if (other == id || cloud.body[other] != b) return;
+        const double* xj = cloud.x(other);
+        const double d0 = xj[0] - xi[0], d1 = xj[1] - xi[1], d2 = xj[2] - xi[2];
+        if (d0 * d0 + d1 * d1 + d2 * d2 <= reach2) found.push_back(other);
+      });
+      std::sort(found.begin(), found.end());
+    }
+    fam.neighbors.insert(fam.neighbors.end(), found.begin(), found.end());
+    fam.offsets.push_back(static_cast<long>(fam.neighbors.size()));
+  }
+  return fam;
+}
+
+} // namespace icepd

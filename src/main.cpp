@@ -1,6 +1,0 @@
-// icepd command line: run, check, --version. PETSc options pass through to PETSc.
-#include "icepd/app.hpp"
-
-int main(int argc, char** argv) {
-  return icepd::main_entry(argc, argv);
-}
