@@ -15,7 +15,8 @@ icepd_layer(scene
   SOURCES scene/scene.cpp)
 icepd_layer(domain
   DEPENDS scene core
-  SOURCES domain/discretization.cpp domain/partition.cpp domain/domain.cpp)
+  SOURCES domain/discretization.cpp domain/partition.cpp domain/domain.cpp
+          domain/ghost_field.cpp)
 icepd_layer(io
   DEPENDS core
   SOURCES io/io.cpp)

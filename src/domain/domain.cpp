@@ -1,5 +1,7 @@
 #include "icepd/domain/domain.hpp"
 
+#include "icepd/core/petsc_check.hpp"
+
 #include <algorithm>
 #include <cmath>
 #include <numeric>
@@ -8,10 +10,6 @@
 namespace icepd {
 
 namespace {
-
-void check(PetscErrorCode code, const char* what) {
-  if (code != 0) throw std::runtime_error(std::string("PETSc error in ") + what);
-}
 
 // Interleave the low 21 bits of three lattice coordinates (Z-order curve).
 std::uint64_t spread(std::uint64_t v) {
@@ -59,8 +57,8 @@ Domain::Domain(MPI_Comm comm_in, const Scene& scene, const PointCloud& cloud,
 
   std::vector<PetscInt> app(owned.begin(), owned.end()), petsc(owned.size());
   std::iota(petsc.begin(), petsc.end(), static_cast<PetscInt>(petsc_first));
-  check(AOCreateBasic(comm, static_cast<PetscInt>(n_owned), app.data(), petsc.data(), &ao),
-        "AOCreateBasic");
+  petsc_check(AOCreateBasic(comm, static_cast<PetscInt>(n_owned), app.data(), petsc.data(), &ao),
+              "AOCreateBasic");
 
   // Families of owned points, then ghosts = members (and extra points) not owned here.
   const Families fam = build_families(scene, cloud, owned);
@@ -79,8 +77,8 @@ Domain::Domain(MPI_Comm comm_in, const Scene& scene, const PointCloud& cloud,
   ghost_petsc_.resize(ghosts.size());
   for (std::size_t k = 0; k < ghosts.size(); ++k)
     ghost_petsc_[k] = static_cast<PetscInt>(ghosts[k]);
-  check(AOApplicationToPetsc(ao, static_cast<PetscInt>(n_ghost), ghost_petsc_.data()),
-        "AOApplicationToPetsc");
+  petsc_check(AOApplicationToPetsc(ao, static_cast<PetscInt>(n_ghost), ghost_petsc_.data()),
+              "AOApplicationToPetsc");
 
   scene_id = owned;
   scene_id.insert(scene_id.end(), ghosts.begin(), ghosts.end());
@@ -104,7 +102,7 @@ Domain::Domain(MPI_Comm comm_in, const Scene& scene, const PointCloud& cloud,
   build_bond_lengths();
 
   PetscInt nat_rows = PETSC_DECIDE, nat_global = static_cast<PetscInt>(n_global);
-  check(PetscSplitOwnership(comm, &nat_rows, &nat_global), "PetscSplitOwnership");
+  petsc_check(PetscSplitOwnership(comm, &nat_rows, &nat_global), "PetscSplitOwnership");
   natural_rows = nat_rows;
   long nat_first = 0;
   MPI_Exscan(&natural_rows, &nat_first, 1, MPI_LONG, MPI_SUM, comm);
@@ -181,18 +179,11 @@ void Domain::damage(std::vector<double>& out) const {
   }
 }
 
-Vec Domain::make_ghosted(int bs) const {
-  Vec v = nullptr;
-  check(VecCreateGhostBlock(comm, bs, static_cast<PetscInt>(bs * n_owned), PETSC_DECIDE,
-                            static_cast<PetscInt>(n_ghost), ghost_petsc_.data(), &v),
-        "VecCreateGhostBlock");
-  return v;
-}
-
 Vec Domain::make_global(int bs) const {
   Vec v = nullptr;
-  check(VecCreateMPI(comm, static_cast<PetscInt>(bs * n_owned), PETSC_DECIDE, &v), "VecCreateMPI");
-  check(VecSetBlockSize(v, bs), "VecSetBlockSize");
+  petsc_check(VecCreateMPI(comm, static_cast<PetscInt>(bs * n_owned), PETSC_DECIDE, &v),
+              "VecCreateMPI");
+  petsc_check(VecSetBlockSize(v, bs), "VecSetBlockSize");
   return v;
 }
 
@@ -203,18 +194,19 @@ Domain::NaturalScatter& Domain::natural_scatter(int bs, Vec like) {
   std::vector<PetscInt> rows(static_cast<std::size_t>(natural_rows));
   std::iota(rows.begin(), rows.end(), static_cast<PetscInt>(natural_first));
   std::vector<PetscInt> from(rows);
-  check(AOApplicationToPetsc(ao, static_cast<PetscInt>(natural_rows), from.data()),
-        "AOApplicationToPetsc");
+  petsc_check(AOApplicationToPetsc(ao, static_cast<PetscInt>(natural_rows), from.data()),
+              "AOApplicationToPetsc");
   IS is_from = nullptr, is_to = nullptr;
-  check(ISCreateBlock(comm, bs, static_cast<PetscInt>(natural_rows), from.data(), PETSC_COPY_VALUES,
-                      &is_from),
-        "ISCreateBlock");
-  check(ISCreateBlock(comm, bs, static_cast<PetscInt>(natural_rows), rows.data(), PETSC_COPY_VALUES,
-                      &is_to),
-        "ISCreateBlock");
-  check(VecCreateMPI(comm, static_cast<PetscInt>(bs * natural_rows), PETSC_DECIDE, &ns.natural),
-        "VecCreateMPI");
-  check(VecScatterCreate(like, is_from, ns.natural, is_to, &ns.scatter), "VecScatterCreate");
+  petsc_check(ISCreateBlock(comm, bs, static_cast<PetscInt>(natural_rows), from.data(),
+                            PETSC_COPY_VALUES, &is_from),
+              "ISCreateBlock");
+  petsc_check(ISCreateBlock(comm, bs, static_cast<PetscInt>(natural_rows), rows.data(),
+                            PETSC_COPY_VALUES, &is_to),
+              "ISCreateBlock");
+  petsc_check(
+      VecCreateMPI(comm, static_cast<PetscInt>(bs * natural_rows), PETSC_DECIDE, &ns.natural),
+      "VecCreateMPI");
+  petsc_check(VecScatterCreate(like, is_from, ns.natural, is_to, &ns.scatter), "VecScatterCreate");
   ISDestroy(&is_from);
   ISDestroy(&is_to);
   return natural_.emplace(bs, ns).first->second;
@@ -222,36 +214,38 @@ Domain::NaturalScatter& Domain::natural_scatter(int bs, Vec like) {
 
 Vec Domain::to_natural(Vec petsc_ordered, int bs) {
   NaturalScatter& ns = natural_scatter(bs, petsc_ordered);
-  check(VecScatterBegin(ns.scatter, petsc_ordered, ns.natural, INSERT_VALUES, SCATTER_FORWARD),
-        "VecScatterBegin");
-  check(VecScatterEnd(ns.scatter, petsc_ordered, ns.natural, INSERT_VALUES, SCATTER_FORWARD),
-        "VecScatterEnd");
+  petsc_check(
+      VecScatterBegin(ns.scatter, petsc_ordered, ns.natural, INSERT_VALUES, SCATTER_FORWARD),
+      "VecScatterBegin");
+  petsc_check(VecScatterEnd(ns.scatter, petsc_ordered, ns.natural, INSERT_VALUES, SCATTER_FORWARD),
+              "VecScatterEnd");
   return ns.natural;
 }
 
 void Domain::from_natural(const double* natural_values, int bs, Vec petsc_ordered) {
   NaturalScatter& ns = natural_scatter(bs, petsc_ordered);
   PetscScalar* a = nullptr;
-  check(VecGetArray(ns.natural, &a), "VecGetArray");
+  petsc_check(VecGetArray(ns.natural, &a), "VecGetArray");
   std::copy_n(natural_values, bs * natural_rows, a);
-  check(VecRestoreArray(ns.natural, &a), "VecRestoreArray");
-  check(VecScatterBegin(ns.scatter, ns.natural, petsc_ordered, INSERT_VALUES, SCATTER_REVERSE),
-        "VecScatterBegin");
-  check(VecScatterEnd(ns.scatter, ns.natural, petsc_ordered, INSERT_VALUES, SCATTER_REVERSE),
-        "VecScatterEnd");
+  petsc_check(VecRestoreArray(ns.natural, &a), "VecRestoreArray");
+  petsc_check(
+      VecScatterBegin(ns.scatter, ns.natural, petsc_ordered, INSERT_VALUES, SCATTER_REVERSE),
+      "VecScatterBegin");
+  petsc_check(VecScatterEnd(ns.scatter, ns.natural, petsc_ordered, INSERT_VALUES, SCATTER_REVERSE),
+              "VecScatterEnd");
 }
 
 std::vector<double> Domain::natural_block(const double* owned, int bs) {
   Vec g = make_global(bs);
   PetscScalar* a = nullptr;
-  check(VecGetArray(g, &a), "VecGetArray");
+  petsc_check(VecGetArray(g, &a), "VecGetArray");
   std::copy_n(owned, bs * n_owned, a);
-  check(VecRestoreArray(g, &a), "VecRestoreArray");
+  petsc_check(VecRestoreArray(g, &a), "VecRestoreArray");
   Vec nat = to_natural(g, bs);
   const PetscScalar* na = nullptr;
-  check(VecGetArrayRead(nat, &na), "VecGetArrayRead");
+  petsc_check(VecGetArrayRead(nat, &na), "VecGetArrayRead");
   std::vector<double> out(na, na + bs * natural_rows);
-  check(VecRestoreArrayRead(nat, &na), "VecRestoreArrayRead");
+  petsc_check(VecRestoreArrayRead(nat, &na), "VecRestoreArrayRead");
   VecDestroy(&g);
   return out;
 }
@@ -270,9 +264,9 @@ std::vector<double> Domain::owned_from_natural(const std::vector<double>& natura
   Vec g = make_global(bs);
   from_natural(natural.data(), bs, g);
   const PetscScalar* a = nullptr;
-  check(VecGetArrayRead(g, &a), "VecGetArrayRead");
+  petsc_check(VecGetArrayRead(g, &a), "VecGetArrayRead");
   std::vector<double> out(a, a + bs * n_owned);
-  check(VecRestoreArrayRead(g, &a), "VecRestoreArrayRead");
+  petsc_check(VecRestoreArrayRead(g, &a), "VecRestoreArrayRead");
   VecDestroy(&g);
   return out;
 }

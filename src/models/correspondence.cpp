@@ -1,7 +1,9 @@
 #include "icepd/models/correspondence.hpp"
 
+#include "icepd/core/petsc_check.hpp"
 #include "icepd/core/rank_values.hpp"
 #include "icepd/core/simd.hpp"
+#include "icepd/models/influence.hpp"
 
 #include <algorithm>
 #include <cmath>
@@ -21,10 +23,6 @@
 namespace icepd {
 
 namespace {
-
-void check(PetscErrorCode code, const char* what) {
-  if (code != 0) throw std::runtime_error(std::string("PETSc error in ") + what);
-}
 
 // 3x3 row-major helpers, by hand: the compiler keeps them in registers.
 inline void mat_mul(const double* a, const double* b, double* c) {
@@ -98,18 +96,6 @@ inline void hooke(const double* e, double lambda, double mu, double* s) {
   s[5] = s[7] = 2.0 * mu * e[3];
   s[2] = s[6] = 2.0 * mu * e[4];
   s[1] = s[3] = 2.0 * mu * e[5];
-}
-
-double influence(InfluenceKind kind, double length, double delta) {
-  switch (kind) {
-  case InfluenceKind::Constant:
-    return 1.0;
-  case InfluenceKind::Inverse:
-    return delta / length;
-  case InfluenceKind::Gaussian:
-    return std::exp(-(length * length) / (delta * delta));
-  }
-  return 1.0;
 }
 
 // Silling 2017's exchange block per point, laid out for the force kernel's 512-bit rows (A =
@@ -291,25 +277,11 @@ CorrespondenceTerm::CorrespondenceTerm(const Scene& scene, Domain& domain, std::
   lost_rows_.reserve(rows_.size());
   for (std::int32_t i : rows_) compute_shape_tensor(i);
 
-  if (stab_ == StabilizationKind::Silling2017) {
-    // The kernel's 192-byte rows on 64-byte boundaries: PETSc's own array starts 16 bytes past
-    // one (measured), and every row load would straddle two cache lines.
-    const std::size_t values =
-        static_cast<std::size_t>(block_size_) * static_cast<std::size_t>(d_.n_owned + d_.n_ghost);
-    block_storage_.assign(values + 8, 0.0);
-    const auto misalign = reinterpret_cast<std::uintptr_t>(block_storage_.data()) % 64;
-    double* aligned = block_storage_.data() + (misalign ? (64 - misalign) / sizeof(double) : 0);
-    check(VecCreateGhostBlockWithArray(
-              d_.comm, block_size_, static_cast<PetscInt>(block_size_ * d_.n_owned), PETSC_DECIDE,
-              static_cast<PetscInt>(d_.n_ghost), d_.ghost_points().data(), aligned, &block_vec_),
-          "VecCreateGhostBlockWithArray");
-  } else {
-    block_vec_ = d_.make_ghosted(block_size_);
-  }
-  check(VecSet(block_vec_, 0.0), "VecSet");
+  // GhostField rows are 64-byte aligned: the Silling 2017 kernel's 192-byte rows would straddle
+  // two cache lines on every load from PETSc's own array (16 bytes past a boundary, measured).
+  block_field_ = std::make_unique<GhostField>(d_, block_size_);
   if (failure_ == FailureKind::EquivalentStrain) {
-    strain_vec_ = d_.make_ghosted(6);
-    check(VecSet(strain_vec_, 0.0), "VecSet");
+    strain_field_ = std::make_unique<GhostField>(d_, 6);
     build_screening_grid();
   }
 }
@@ -358,10 +330,7 @@ void CorrespondenceTerm::build_screening_grid() {
   around_max_.assign(static_cast<std::size_t>(total), 0.0);
 }
 
-CorrespondenceTerm::~CorrespondenceTerm() {
-  VecDestroy(&block_vec_);
-  VecDestroy(&strain_vec_);
-}
+CorrespondenceTerm::~CorrespondenceTerm() = default;
 
 std::string CorrespondenceTerm::describe() const {
   std::ostringstream o;
@@ -726,16 +695,9 @@ void CorrespondenceTerm::deformation_pass(const std::int32_t* rows, std::size_t 
 // tau = 1e-12, about 10^4 times the rounding error of these ~20 operations, and the skip test
 // has the same relative margin against 2 E_cr. NaN strains give a NaN bound: never skipped.
 void CorrespondenceTerm::equivalent_strain_failure() {
-  Vec local;
-  PetscScalar* e = nullptr;
-  check(VecGetArray(strain_vec_, &e), "VecGetArray");
-  std::copy(strain_.begin(), strain_.end(), e);
-  check(VecRestoreArray(strain_vec_, &e), "VecRestoreArray");
-  check(VecGhostUpdateBegin(strain_vec_, INSERT_VALUES, SCATTER_FORWARD), "VecGhostUpdateBegin");
-  check(VecGhostUpdateEnd(strain_vec_, INSERT_VALUES, SCATTER_FORWARD), "VecGhostUpdateEnd");
-  check(VecGhostGetLocalForm(strain_vec_, &local), "VecGhostGetLocalForm");
-  const PetscScalar* strain = nullptr;
-  check(VecGetArrayRead(local, &strain), "VecGetArrayRead");
+  std::copy(strain_.begin(), strain_.end(), strain_field_->data());
+  strain_field_->exchange();
+  const double* strain = strain_field_->data();
   const long* offset = d_.bond_offset.data();
   const std::int32_t* neighbor = d_.bond_neighbor.data();
   const std::uint8_t* intact = d_.bond_intact.data();
@@ -798,8 +760,6 @@ void CorrespondenceTerm::equivalent_strain_failure() {
       }
     }
   }
-  check(VecRestoreArrayRead(local, &strain), "VecRestoreArrayRead");
-  check(VecGhostRestoreLocalForm(strain_vec_, &local), "VecGhostRestoreLocalForm");
 }
 
 // Per-point stress and A = P K^-1 (+ stabilisation data) into the exchange block (owned part).
@@ -1118,8 +1078,7 @@ void CorrespondenceTerm::add_forces(ForceInput& in) {
   if (failure_ == FailureKind::EquivalentStrain) equivalent_strain_failure();
   if (failure_ != FailureKind::None) remove_broken_bonds(in.u);
 
-  PetscScalar* block = nullptr;
-  check(VecGetArray(block_vec_, &block), "VecGetArray");
+  double* block = block_field_->data();
   switch (stab_) {
   case StabilizationKind::None:
     stress_pass<StabilizationKind::None>(block);
@@ -1134,18 +1093,14 @@ void CorrespondenceTerm::add_forces(ForceInput& in) {
     stress_pass<StabilizationKind::Wan2019>(block);
     break;
   }
-  check(VecRestoreArray(block_vec_, &block), "VecRestoreArray");
-  check(VecGhostUpdateBegin(block_vec_, INSERT_VALUES, SCATTER_FORWARD), "VecGhostUpdateBegin");
+  block_field_->begin_exchange();
   double energy = 0.0;
   if (in.want_energy) // retention x (W V + stabilisation springs) per point (overlaps the exchange)
     for (std::int32_t i : rows_) energy += retention_[i] * point_energy(i, in.u);
-  check(VecGhostUpdateEnd(block_vec_, INSERT_VALUES, SCATTER_FORWARD), "VecGhostUpdateEnd");
+  block_field_->end_exchange();
 
   // Pass 2: force on the owned rows from A (and stabilisation data) of both bond ends.
-  Vec local;
-  check(VecGhostGetLocalForm(block_vec_, &local), "VecGhostGetLocalForm");
-  const PetscScalar* all = nullptr;
-  check(VecGetArrayRead(local, &all), "VecGetArrayRead");
+  const double* all = block_field_->data();
   switch (stab_) {
   case StabilizationKind::None:
     force_pass<StabilizationKind::None>(all, in.u, in.force);
@@ -1160,8 +1115,6 @@ void CorrespondenceTerm::add_forces(ForceInput& in) {
     force_pass<StabilizationKind::Wan2019>(all, in.u, in.force);
     break;
   }
-  check(VecRestoreArrayRead(local, &all), "VecRestoreArrayRead");
-  check(VecGhostRestoreLocalForm(block_vec_, &local), "VecGhostRestoreLocalForm");
   in.energy += energy;
 }
 

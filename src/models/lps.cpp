@@ -1,7 +1,9 @@
 #include "icepd/models/lps.hpp"
 
+#include "icepd/core/petsc_check.hpp"
 #include "icepd/core/rank_values.hpp"
 #include "icepd/core/simd.hpp"
+#include "icepd/models/influence.hpp"
 
 #include <algorithm>
 #include <cmath>
@@ -20,39 +22,11 @@ namespace icepd {
 
 namespace {
 
-void check(PetscErrorCode code, const char* what) {
-  if (code != 0) throw std::runtime_error(std::string("PETSc error in ") + what);
-}
-
-double influence(InfluenceKind kind, double length, double horizon) {
-  switch (kind) {
-  case InfluenceKind::Constant:
-    return 1.0;
-  case InfluenceKind::Inverse:
-    return horizon / length;
-  case InfluenceKind::Gaussian:
-    return std::exp(-(length * length) / (horizon * horizon));
-  }
-  return 1.0;
-}
-
-// Owned values of `values` (n_local entries) to the ghost entries through a ghosted Vec.
-void exchange_to_ghosts(Vec ghosted, std::vector<double>& values, long n_owned) {
-  Vec local = nullptr;
-  double* a = nullptr;
-  check(VecGhostGetLocalForm(ghosted, &local), "VecGhostGetLocalForm");
-  check(VecGetArray(local, &a), "VecGetArray");
-  std::copy(values.begin(), values.begin() + n_owned, a);
-  check(VecRestoreArray(local, &a), "VecRestoreArray");
-  check(VecGhostRestoreLocalForm(ghosted, &local), "VecGhostRestoreLocalForm");
-  check(VecGhostUpdateBegin(ghosted, INSERT_VALUES, SCATTER_FORWARD), "VecGhostUpdateBegin");
-  check(VecGhostUpdateEnd(ghosted, INSERT_VALUES, SCATTER_FORWARD), "VecGhostUpdateEnd");
-  const double* r = nullptr;
-  check(VecGhostGetLocalForm(ghosted, &local), "VecGhostGetLocalForm");
-  check(VecGetArrayRead(local, &r), "VecGetArrayRead");
-  std::copy(r + n_owned, r + values.size(), values.begin() + n_owned);
-  check(VecRestoreArrayRead(local, &r), "VecRestoreArrayRead");
-  check(VecGhostRestoreLocalForm(ghosted, &local), "VecGhostRestoreLocalForm");
+// Owned values of `values` (n_local entries) to its ghost entries, through `field` (width 1).
+void exchange_to_ghosts(GhostField& field, std::vector<double>& values, long n_owned) {
+  std::copy(values.begin(), values.begin() + n_owned, field.data());
+  field.exchange();
+  std::copy(field.data() + n_owned, field.data() + values.size(), values.begin() + n_owned);
 }
 
 // w V_n per bond: from a per-class table through the Domain's 1-byte length class, or per bond.
@@ -440,14 +414,12 @@ LpsTerm::LpsTerm(const Scene& scene, Domain& domain, std::size_t material,
     }
     inv_m_[i] = m > 0.0 ? 1.0 / m : 0.0;
   }
-  theta_ghosted_ = d_.make_ghosted(1);
-  exchange_to_ghosts(theta_ghosted_, inv_m_, d_.n_owned);
+  theta_field_ = std::make_unique<GhostField>(d_, 1);
+  exchange_to_ghosts(*theta_field_, inv_m_, d_.n_owned);
   for (std::size_t p = 0; p < nl; ++p) shear_coef_[p] = 15.0 * mu_ * inv_m_[p];
 }
 
-LpsTerm::~LpsTerm() {
-  VecDestroy(&theta_ghosted_);
-}
+LpsTerm::~LpsTerm() = default;
 
 std::string LpsTerm::describe() const {
   static const char* kInfluenceName[] = {"constant", "delta/|xi|", "gaussian"};
@@ -515,7 +487,7 @@ void LpsTerm::add_forces(ForceInput& in) {
   else
     dilatation.template operator()<false>();
   dissipated_ += book.dissipated;
-  exchange_to_ghosts(theta_ghosted_, theta_, d_.n_owned);
+  exchange_to_ghosts(*theta_field_, theta_, d_.n_owned);
   const double c = 3.0 * k_ - 5.0 * mu_;
   for (long p = 0; p < d_.n_local(); ++p) y[4 * p + 3] = dil_coef_[p] = c * theta_[p] * inv_m_[p];
 

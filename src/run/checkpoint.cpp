@@ -15,6 +15,8 @@
 // the final name.
 #include "icepd/run/checkpoint.hpp"
 
+#include "icepd/core/petsc_check.hpp"
+#include "icepd/core/timing.hpp"
 #include "icepd/core/version.hpp"
 #include "icepd/io/io.hpp"
 #include "icepd/run/solver.hpp"
@@ -57,15 +59,6 @@ namespace {
 constexpr const char* kFormat = "icepd-checkpoint";
 constexpr long kFormatVersion = 1;
 constexpr int kBitsPerWord = 48; // bond flags packed into doubles holding exact integers
-
-void petsc_check(PetscErrorCode code, const char* what) {
-  if (code != 0) throw std::runtime_error(std::string("icepd: PETSc error in ") + what);
-}
-
-double wall_now() {
-  using clock = std::chrono::steady_clock;
-  return std::chrono::duration<double>(clock::now().time_since_epoch()).count();
-}
 
 // ---------------------------------------------------------------------------------------------
 // Minimal HDF5 RAII and collective helpers.
@@ -812,7 +805,7 @@ std::unique_ptr<SignalFlag> g_flag; // one run at a time per process
 CheckpointSchedule::CheckpointSchedule(Solver& solver, const std::string& dir,
                                        HistoryWriter* history, bool quiet)
     : solver_(solver), dir_(dir), history_(history), quiet_(quiet) {
-  last_wall_ = wall_now();
+  last_wall_ = wall_seconds();
   if (const char* s = std::getenv("ICEPD_TEST_STALL_AT_STEP")) stall_step_ = std::atol(s);
   g_flag = std::make_unique<SignalFlag>();
   TS ts = CheckpointAccess::ts(solver_);
@@ -851,7 +844,7 @@ void CheckpointSchedule::after_step(long step, double /*time*/) {
   // and the wall clock is rank 0's.
   int local[2] = {SignalFlag::pending(), 0};
   if (CheckpointAccess::rank(solver_) == 0 && cs.every_minutes > 0 &&
-      wall_now() - last_wall_ >= 60.0 * cs.every_minutes)
+      wall_seconds() - last_wall_ >= 60.0 * cs.every_minutes)
     local[1] = 1;
   int global[2] = {0, 0};
   MPI_Allreduce(local, global, 2, MPI_INT, MPI_MAX, comm);
@@ -860,9 +853,9 @@ void CheckpointSchedule::after_step(long step, double /*time*/) {
 
   if (history_) history_->flush(); // rows up to this step are on disk before the checkpoint
   const long rows = history_ ? history_->rows() : 0;
-  const double t0 = wall_now();
+  const double t0 = wall_seconds();
   last_path_ = write_checkpoint(solver_, dir_, rows, cs.keep);
-  last_wall_ = wall_now();
+  last_wall_ = wall_seconds();
   if (!quiet_ && CheckpointAccess::rank(solver_) == 0) {
     std::printf("icepd: checkpoint %s (step %ld, %.2f s)\n", last_path_.c_str(), step,
                 last_wall_ - t0);

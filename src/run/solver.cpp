@@ -1,5 +1,7 @@
 #include "icepd/run/solver.hpp"
 
+#include "icepd/core/petsc_check.hpp"
+#include "icepd/core/timing.hpp"
 #include "icepd/core/version.hpp"
 #include "icepd/io/io.hpp"
 #include "icepd/models/contact.hpp"
@@ -26,23 +28,6 @@
 namespace icepd {
 
 namespace {
-
-void check(PetscErrorCode code, const char* what) {
-  if (code != 0) throw std::runtime_error(std::string("PETSc error in ") + what);
-}
-
-// User + system CPU seconds of this process.
-double process_cpu_seconds() {
-  rusage r{};
-  getrusage(RUSAGE_SELF, &r);
-  return static_cast<double>(r.ru_utime.tv_sec + r.ru_stime.tv_sec) +
-         1e-6 * static_cast<double>(r.ru_utime.tv_usec + r.ru_stime.tv_usec);
-}
-
-double wall_now() {
-  using clock = std::chrono::steady_clock;
-  return std::chrono::duration<double>(clock::now().time_since_epoch()).count();
-}
 
 // PETSc calls these from C; exceptions are parked in the context and rethrown after TSSolve.
 struct CallbackContext {
@@ -201,7 +186,6 @@ Solver::~Solver() {
   TSDestroy(&ts_);
   ISDestroy(&is_u_);
   ISDestroy(&is_v_);
-  VecDestroy(&u_ghost_);
   VecDestroy(&sampled_u_);
   VecDestroy(&X_);
 }
@@ -274,79 +258,80 @@ void Solver::choose_dt() {
 
 void Solver::setup_ts() {
   const long n = domain_->n_owned;
-  check(VecCreateMPI(comm_, static_cast<PetscInt>(6 * n), PETSC_DECIDE, &X_), "VecCreateMPI");
+  petsc_check(VecCreateMPI(comm_, static_cast<PetscInt>(6 * n), PETSC_DECIDE, &X_), "VecCreateMPI");
   const PetscInt first = static_cast<PetscInt>(6 * domain_->petsc_first);
-  check(ISCreateStride(comm_, static_cast<PetscInt>(3 * n), first, 1, &is_u_), "ISCreateStride");
-  check(ISCreateStride(comm_, static_cast<PetscInt>(3 * n), first + static_cast<PetscInt>(3 * n), 1,
-                       &is_v_),
-        "ISCreateStride");
-  u_ghost_ = domain_->make_ghosted(3);
+  petsc_check(ISCreateStride(comm_, static_cast<PetscInt>(3 * n), first, 1, &is_u_),
+              "ISCreateStride");
+  petsc_check(ISCreateStride(comm_, static_cast<PetscInt>(3 * n),
+                             first + static_cast<PetscInt>(3 * n), 1, &is_v_),
+              "ISCreateStride");
+  u_ghost_ = std::make_unique<GhostField>(*domain_, 3);
 
   auto* cb = new CallbackContext{this, nullptr};
   auto* full = new FullRhsContext{cb, is_u_, is_v_};
-  check(TSCreate(comm_, &ts_), "TSCreate");
-  check(TSSetType(ts_, TSBASICSYMPLECTIC), "TSSetType");
-  check(TSBasicSymplecticSetType(ts_, scene_.time.integrator == Integrator::SymplecticEuler
-                                          ? TSBASICSYMPLECTICSIEULER
-                                          : TSBASICSYMPLECTICVELVERLET),
-        "TSBasicSymplecticSetType");
-  check(TSRHSSplitSetIS(ts_, "position", is_u_), "TSRHSSplitSetIS");
-  check(TSRHSSplitSetIS(ts_, "momentum", is_v_), "TSRHSSplitSetIS");
-  check(TSRHSSplitSetRHSFunction(ts_, "position", nullptr, rhs_position, cb),
-        "TSRHSSplitSetRHSFunction");
-  check(TSRHSSplitSetRHSFunction(ts_, "momentum", nullptr, rhs_momentum, cb),
-        "TSRHSSplitSetRHSFunction");
-  check(TSSetRHSFunction(ts_, nullptr, rhs_full, full), "TSSetRHSFunction");
+  petsc_check(TSCreate(comm_, &ts_), "TSCreate");
+  petsc_check(TSSetType(ts_, TSBASICSYMPLECTIC), "TSSetType");
+  petsc_check(TSBasicSymplecticSetType(ts_, scene_.time.integrator == Integrator::SymplecticEuler
+                                                ? TSBASICSYMPLECTICSIEULER
+                                                : TSBASICSYMPLECTICVELVERLET),
+              "TSBasicSymplecticSetType");
+  petsc_check(TSRHSSplitSetIS(ts_, "position", is_u_), "TSRHSSplitSetIS");
+  petsc_check(TSRHSSplitSetIS(ts_, "momentum", is_v_), "TSRHSSplitSetIS");
+  petsc_check(TSRHSSplitSetRHSFunction(ts_, "position", nullptr, rhs_position, cb),
+              "TSRHSSplitSetRHSFunction");
+  petsc_check(TSRHSSplitSetRHSFunction(ts_, "momentum", nullptr, rhs_momentum, cb),
+              "TSRHSSplitSetRHSFunction");
+  petsc_check(TSSetRHSFunction(ts_, nullptr, rhs_full, full), "TSSetRHSFunction");
   // Contexts live as long as the TS: attach them so PETSc frees nothing we still use.
   PetscContainer holder;
-  check(PetscContainerCreate(comm_, &holder), "PetscContainerCreate");
-  check(PetscContainerSetPointer(holder, cb), "PetscContainerSetPointer");
-  check(PetscContainerSetUserDestroy(holder,
-                                     [](void* p) -> PetscErrorCode {
-                                       delete static_cast<CallbackContext*>(p);
-                                       return 0;
-                                     }),
-        "PetscContainerSetUserDestroy");
-  check(PetscObjectCompose(reinterpret_cast<PetscObject>(ts_), "icepd_cb",
-                           reinterpret_cast<PetscObject>(holder)),
-        "PetscObjectCompose");
+  petsc_check(PetscContainerCreate(comm_, &holder), "PetscContainerCreate");
+  petsc_check(PetscContainerSetPointer(holder, cb), "PetscContainerSetPointer");
+  petsc_check(PetscContainerSetUserDestroy(holder,
+                                           [](void* p) -> PetscErrorCode {
+                                             delete static_cast<CallbackContext*>(p);
+                                             return 0;
+                                           }),
+              "PetscContainerSetUserDestroy");
+  petsc_check(PetscObjectCompose(reinterpret_cast<PetscObject>(ts_), "icepd_cb",
+                                 reinterpret_cast<PetscObject>(holder)),
+              "PetscObjectCompose");
   PetscContainerDestroy(&holder);
   PetscContainer holder2;
-  check(PetscContainerCreate(comm_, &holder2), "PetscContainerCreate");
-  check(PetscContainerSetPointer(holder2, full), "PetscContainerSetPointer");
-  check(PetscContainerSetUserDestroy(holder2,
-                                     [](void* p) -> PetscErrorCode {
-                                       delete static_cast<FullRhsContext*>(p);
-                                       return 0;
-                                     }),
-        "PetscContainerSetUserDestroy");
-  check(PetscObjectCompose(reinterpret_cast<PetscObject>(ts_), "icepd_full",
-                           reinterpret_cast<PetscObject>(holder2)),
-        "PetscObjectCompose");
+  petsc_check(PetscContainerCreate(comm_, &holder2), "PetscContainerCreate");
+  petsc_check(PetscContainerSetPointer(holder2, full), "PetscContainerSetPointer");
+  petsc_check(PetscContainerSetUserDestroy(holder2,
+                                           [](void* p) -> PetscErrorCode {
+                                             delete static_cast<FullRhsContext*>(p);
+                                             return 0;
+                                           }),
+              "PetscContainerSetUserDestroy");
+  petsc_check(PetscObjectCompose(reinterpret_cast<PetscObject>(ts_), "icepd_full",
+                                 reinterpret_cast<PetscObject>(holder2)),
+              "PetscObjectCompose");
   PetscContainerDestroy(&holder2);
 
-  check(TSSetTimeStep(ts_, dt_), "TSSetTimeStep");
-  check(TSSetMaxSteps(ts_, static_cast<PetscInt>(planned_steps_)), "TSSetMaxSteps");
-  check(TSSetMaxTime(ts_, 1e300), "TSSetMaxTime");
-  check(TSSetExactFinalTime(ts_, TS_EXACTFINALTIME_STEPOVER), "TSSetExactFinalTime");
+  petsc_check(TSSetTimeStep(ts_, dt_), "TSSetTimeStep");
+  petsc_check(TSSetMaxSteps(ts_, static_cast<PetscInt>(planned_steps_)), "TSSetMaxSteps");
+  petsc_check(TSSetMaxTime(ts_, 1e300), "TSSetMaxTime");
+  petsc_check(TSSetExactFinalTime(ts_, TS_EXACTFINALTIME_STEPOVER), "TSSetExactFinalTime");
   TSAdapt adapt;
-  check(TSGetAdapt(ts_, &adapt), "TSGetAdapt");
-  check(TSAdaptSetType(adapt, TSADAPTNONE), "TSAdaptSetType");
-  check(TSSetFromOptions(ts_), "TSSetFromOptions");
-  check(TSSetSolution(ts_, X_), "TSSetSolution");
-  check(TSSetUp(ts_), "TSSetUp");
+  petsc_check(TSGetAdapt(ts_, &adapt), "TSGetAdapt");
+  petsc_check(TSAdaptSetType(adapt, TSADAPTNONE), "TSAdaptSetType");
+  petsc_check(TSSetFromOptions(ts_), "TSSetFromOptions");
+  petsc_check(TSSetSolution(ts_, X_), "TSSetSolution");
+  petsc_check(TSSetUp(ts_), "TSSetUp");
   PetscReal dt_opt = dt_;
-  check(TSGetTimeStep(ts_, &dt_opt), "TSGetTimeStep");
+  petsc_check(TSGetTimeStep(ts_, &dt_opt), "TSGetTimeStep");
   if (dt_opt != dt_) enforce_dt_limit(scene_, dt_opt, dt_limits_, "-ts_dt", rank_);
   dt_ = dt_opt; // -ts_dt may have changed it
   PetscInt max_steps = 0;
-  check(TSGetMaxSteps(ts_, &max_steps), "TSGetMaxSteps");
+  petsc_check(TSGetMaxSteps(ts_, &max_steps), "TSGetMaxSteps");
   planned_steps_ = max_steps;
 }
 
 void Solver::set_initial_state() {
   PetscScalar* a = nullptr;
-  check(VecGetArray(X_, &a), "VecGetArray");
+  petsc_check(VecGetArray(X_, &a), "VecGetArray");
   const long n = domain_->n_owned;
   double* u = a;
   double* v = a + 3 * n;
@@ -361,7 +346,7 @@ void Solver::set_initial_state() {
       for (int c = 0; c < 3; ++c) v[3 * i + c] = p.ramp_time > 0 ? 0.0 : p.velocity[c];
     }
   }
-  check(VecRestoreArray(X_, &a), "VecRestoreArray");
+  petsc_check(VecRestoreArray(X_, &a), "VecRestoreArray");
 }
 
 void Solver::compute_acceleration(double time, Vec q, Vec accel, bool want_energy, Vec velocity) {
@@ -378,10 +363,10 @@ void Solver::compute_acceleration(double time, Vec q, Vec accel, bool want_energ
 void Solver::defer_sample(double time, std::function<void()> complete) {
   finish_sample(); // at most one waits
   Vec u;
-  check(VecGetSubVector(X_, is_u_, &u), "VecGetSubVector");
-  if (!sampled_u_) check(VecDuplicate(u, &sampled_u_), "VecDuplicate");
-  check(VecCopy(u, sampled_u_), "VecCopy");
-  check(VecRestoreSubVector(X_, is_u_, &u), "VecRestoreSubVector");
+  petsc_check(VecGetSubVector(X_, is_u_, &u), "VecGetSubVector");
+  if (!sampled_u_) petsc_check(VecDuplicate(u, &sampled_u_), "VecDuplicate");
+  petsc_check(VecCopy(u, sampled_u_), "VecCopy");
+  petsc_check(VecRestoreSubVector(X_, is_u_, &u), "VecRestoreSubVector");
   sampled_time_ = time;
   pending_sample_ = std::move(complete);
 }
@@ -389,16 +374,16 @@ void Solver::defer_sample(double time, std::function<void()> complete) {
 bool Solver::at_sampled_state(Vec q) const {
   const PetscScalar *a = nullptr, *b = nullptr;
   PetscInt na = 0, nb = 0;
-  check(VecGetLocalSize(q, &na), "VecGetLocalSize");
-  check(VecGetLocalSize(sampled_u_, &nb), "VecGetLocalSize");
+  petsc_check(VecGetLocalSize(q, &na), "VecGetLocalSize");
+  petsc_check(VecGetLocalSize(sampled_u_, &nb), "VecGetLocalSize");
   int same = na == nb ? 1 : 0;
   if (same) {
-    check(VecGetArrayRead(q, &a), "VecGetArrayRead");
-    check(VecGetArrayRead(sampled_u_, &b), "VecGetArrayRead");
+    petsc_check(VecGetArrayRead(q, &a), "VecGetArrayRead");
+    petsc_check(VecGetArrayRead(sampled_u_, &b), "VecGetArrayRead");
     // Bitwise: the evaluation must be of the very state the sample read.
     same = std::memcmp(a, b, sizeof(PetscScalar) * static_cast<std::size_t>(na)) == 0 ? 1 : 0;
-    check(VecRestoreArrayRead(sampled_u_, &b), "VecRestoreArrayRead");
-    check(VecRestoreArrayRead(q, &a), "VecRestoreArrayRead");
+    petsc_check(VecRestoreArrayRead(sampled_u_, &b), "VecRestoreArrayRead");
+    petsc_check(VecRestoreArrayRead(q, &a), "VecRestoreArrayRead");
   }
   int all = 0;
   MPI_Allreduce(&same, &all, 1, MPI_INT, MPI_MIN, comm_); // every rank takes the same path
@@ -407,10 +392,10 @@ bool Solver::at_sampled_state(Vec q) const {
 
 void Solver::evaluate_diagnostic(double time, Vec u) {
   Vec scratch;
-  check(VecDuplicate(u, &scratch), "VecDuplicate");
+  petsc_check(VecDuplicate(u, &scratch), "VecDuplicate");
   evaluate(time, u, scratch, true);
   --force_evaluations; // a diagnostic evaluation, not a step's
-  check(VecDestroy(&scratch), "VecDestroy");
+  petsc_check(VecDestroy(&scratch), "VecDestroy");
 }
 
 void Solver::finish_sample() {
@@ -423,22 +408,18 @@ void Solver::finish_sample() {
 }
 
 void Solver::evaluate(double time, Vec q, Vec accel, bool want_energy, Vec velocity) {
-  check(VecCopy(q, u_ghost_), "VecCopy");
-  check(VecGhostUpdateBegin(u_ghost_, INSERT_VALUES, SCATTER_FORWARD), "VecGhostUpdateBegin");
-  check(VecGhostUpdateEnd(u_ghost_, INSERT_VALUES, SCATTER_FORWARD), "VecGhostUpdateEnd");
-  Vec local;
-  check(VecGhostGetLocalForm(u_ghost_, &local), "VecGhostGetLocalForm");
-  const PetscScalar* u = nullptr;
-  check(VecGetArrayRead(local, &u), "VecGetArrayRead");
+  petsc_check(VecCopy(q, u_ghost_->vec()), "VecCopy");
+  u_ghost_->exchange();
+  const double* u = u_ghost_->data();
   std::fill(force_.begin(), force_.end(), 0.0);
   // Velocity: the given one, or the [u | v] solution's second half (a view the TS updates in
   // place).
   const PetscScalar* vel = nullptr;
   const PetscScalar* sol = nullptr;
   if (velocity)
-    check(VecGetArrayRead(velocity, &vel), "VecGetArrayRead");
+    petsc_check(VecGetArrayRead(velocity, &vel), "VecGetArrayRead");
   else {
-    check(VecGetArrayRead(X_, &sol), "VecGetArrayRead");
+    petsc_check(VecGetArrayRead(X_, &sol), "VecGetArrayRead");
     vel = sol + 3 * domain_->n_owned;
   }
   ForceInput in;
@@ -450,16 +431,14 @@ void Solver::evaluate(double time, Vec q, Vec accel, bool want_energy, Vec veloc
   for (auto& t : terms_) t->add_forces(in);
   ledger_->on_force_evaluation(u, force_.data(), terms_);
   if (velocity)
-    check(VecRestoreArrayRead(velocity, &vel), "VecRestoreArrayRead");
+    petsc_check(VecRestoreArrayRead(velocity, &vel), "VecRestoreArrayRead");
   else
-    check(VecRestoreArrayRead(X_, &sol), "VecRestoreArrayRead");
-  check(VecRestoreArrayRead(local, &u), "VecRestoreArrayRead");
-  check(VecGhostRestoreLocalForm(u_ghost_, &local), "VecGhostRestoreLocalForm");
+    petsc_check(VecRestoreArrayRead(X_, &sol), "VecRestoreArrayRead");
   ++force_evaluations;
   last_energy = in.energy;
 
   PetscScalar* a = nullptr;
-  check(VecGetArray(accel, &a), "VecGetArray");
+  petsc_check(VecGetArray(accel, &a), "VecGetArray");
   const long n = domain_->n_owned;
   for (long i = 0; i < n; ++i) {
     const int p = prescribed_of_[i];
@@ -472,21 +451,21 @@ void Solver::evaluate(double time, Vec q, Vec accel, bool want_energy, Vec veloc
       for (int c = 0; c < 3; ++c) a[3 * i + c] = ramping ? pr.velocity[c] / pr.ramp_time : 0.0;
     }
   }
-  check(VecRestoreArray(accel, &a), "VecRestoreArray");
+  petsc_check(VecRestoreArray(accel, &a), "VecRestoreArray");
 }
 
 const double* Solver::displacement() const {
   if (!u_array_) {
-    check(VecGetSubVector(X_, is_u_, &u_view_), "VecGetSubVector");
-    check(VecGetArrayRead(u_view_, &u_array_), "VecGetArrayRead");
+    petsc_check(VecGetSubVector(X_, is_u_, &u_view_), "VecGetSubVector");
+    petsc_check(VecGetArrayRead(u_view_, &u_array_), "VecGetArrayRead");
   }
   return u_array_;
 }
 
 const double* Solver::velocity() const {
   if (!v_array_) {
-    check(VecGetSubVector(X_, is_v_, &v_view_), "VecGetSubVector");
-    check(VecGetArrayRead(v_view_, &v_array_), "VecGetArrayRead");
+    petsc_check(VecGetSubVector(X_, is_v_, &v_view_), "VecGetSubVector");
+    petsc_check(VecGetArrayRead(v_view_, &v_array_), "VecGetArrayRead");
   }
   return v_array_;
 }
@@ -521,11 +500,11 @@ double Solver::kinetic_energy() const {
 
 double Solver::strain_energy() {
   Vec q;
-  check(VecGetSubVector(X_, is_u_, &q), "VecGetSubVector");
+  petsc_check(VecGetSubVector(X_, is_u_, &q), "VecGetSubVector");
   double t = 0.0;
-  check(TSGetTime(ts_, &t), "TSGetTime");
+  petsc_check(TSGetTime(ts_, &t), "TSGetTime");
   evaluate_diagnostic(t, q);
-  check(VecRestoreSubVector(X_, is_u_, &q), "VecRestoreSubVector");
+  petsc_check(VecRestoreSubVector(X_, is_u_, &q), "VecRestoreSubVector");
   double total = 0.0;
   MPI_Allreduce(&last_energy, &total, 1, MPI_DOUBLE, MPI_SUM, comm_);
   return total;
@@ -576,14 +555,14 @@ std::vector<double> Solver::gather_natural(const std::string& field) {
 
 void Solver::advance(long n) {
   PetscInt step = 0;
-  check(TSGetStepNumber(ts_, &step), "TSGetStepNumber");
-  check(TSSetMaxSteps(ts_, step + static_cast<PetscInt>(n)), "TSSetMaxSteps");
+  petsc_check(TSGetStepNumber(ts_, &step), "TSGetStepNumber");
+  petsc_check(TSSetMaxSteps(ts_, step + static_cast<PetscInt>(n)), "TSSetMaxSteps");
   auto* holder = static_cast<PetscContainer>(nullptr);
-  check(PetscObjectQuery(reinterpret_cast<PetscObject>(ts_), "icepd_cb",
-                         reinterpret_cast<PetscObject*>(&holder)),
-        "PetscObjectQuery");
+  petsc_check(PetscObjectQuery(reinterpret_cast<PetscObject>(ts_), "icepd_cb",
+                               reinterpret_cast<PetscObject*>(&holder)),
+              "PetscObjectQuery");
   void* cbp = nullptr;
-  check(PetscContainerGetPointer(holder, &cbp), "PetscContainerGetPointer");
+  petsc_check(PetscContainerGetPointer(holder, &cbp), "PetscContainerGetPointer");
   auto* cb = static_cast<CallbackContext*>(cbp);
   const PetscErrorCode err = TSSolve(ts_, X_);
   if (cb->error) {
@@ -591,7 +570,7 @@ void Solver::advance(long n) {
     cb->error = nullptr;
     std::rethrow_exception(e);
   }
-  check(err, "TSSolve");
+  petsc_check(err, "TSSolve");
 }
 
 // ---------------------------------------------------------------------------------------
@@ -786,7 +765,7 @@ void RunMonitor::snapshot(long step, double time) {
 
 void RunMonitor::progress(long step, double time, bool force) {
   if (quiet || s->domain().rank != 0) return;
-  const double now = wall_now();
+  const double now = wall_seconds();
   if (!force && now - last_progress < s->scene().output.progress_seconds) return;
   last_progress = now;
   PetscInt max_steps = 0;
@@ -894,12 +873,12 @@ RunResult Solver::run(const RunOptions& options) {
   }
 
   mon.guard = std::make_unique<StabilityGuard>(*this, GuardSettings::from_options());
-  check(TSMonitorSet(ts_, monitor_cb, &mon, nullptr), "TSMonitorSet");
+  petsc_check(TSMonitorSet(ts_, monitor_cb, &mon, nullptr), "TSMonitorSet");
   PetscInt step0 = 0;
-  check(TSGetStepNumber(ts_, &step0), "TSGetStepNumber");
+  petsc_check(TSGetStepNumber(ts_, &step0), "TSGetStepNumber");
   mon.first_step = step0;
   const long evals0 = force_evaluations;
-  mon.start_wall = mon.last_progress = wall_now();
+  mon.start_wall = mon.last_progress = wall_seconds();
   MPI_Barrier(comm_);
   const double t0 = MPI_Wtime();
   const double cpu0 = process_cpu_seconds();
@@ -1080,12 +1059,12 @@ StepTiming Solver::measure_steps(double target_seconds, long max_steps) {
   mon.s = this;
   mon.quiet = true;
   mon.guard = std::make_unique<StabilityGuard>(*this, GuardSettings::from_options());
-  check(TSMonitorSet(ts_, monitor_cb, &mon, nullptr), "TSMonitorSet");
+  petsc_check(TSMonitorSet(ts_, monitor_cb, &mon, nullptr), "TSMonitorSet");
   // The cost of a step does not depend on -ts_max_time; only check steps past it.
-  check(TSSetMaxTime(ts_, 1e300), "TSSetMaxTime");
+  petsc_check(TSSetMaxTime(ts_, 1e300), "TSSetMaxTime");
   const auto step_number = [this] {
     PetscInt step = 0;
-    check(TSGetStepNumber(ts_, &step), "TSGetStepNumber");
+    petsc_check(TSGetStepNumber(ts_, &step), "TSGetStepNumber");
     return static_cast<long>(step);
   };
   try {

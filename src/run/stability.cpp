@@ -1,6 +1,8 @@
 #include "icepd/run/stability.hpp"
 
+#include "icepd/core/petsc_check.hpp"
 #include "icepd/core/rank_values.hpp"
+#include "icepd/domain/ghost_field.hpp"
 #include "icepd/io/io.hpp"
 #include "icepd/models/contact.hpp"
 #include "icepd/run/solver.hpp"
@@ -19,10 +21,6 @@
 namespace icepd {
 
 namespace {
-
-void petsc_ok(PetscErrorCode code, const char* what) {
-  if (code != 0) throw std::runtime_error(std::string("PETSc error in ") + what);
-}
 
 std::string num(double x, int precision = 4) {
   std::ostringstream o;
@@ -319,7 +317,7 @@ void StabilityGuard::check(long step, double time) {
   const double dx = s_.scene().spacing, dt = s_.dt();
   s_.restore_state();
   PetscScalar* a = nullptr;
-  petsc_ok(VecGetArray(s_.X_, &a), "VecGetArray");
+  petsc_check(VecGetArray(s_.X_, &a), "VecGetArray");
   double* u = a;
   double* v = a + 3 * n;
 
@@ -370,7 +368,7 @@ void StabilityGuard::check(long step, double time) {
   buf[kPrescribedKinetic] = ledger.local_prescribed_kinetic(v);
   buf[kWork] = ledger.local_constraint_work();
   buf[kDissipated] = local_dissipated(s_.terms_);
-  petsc_ok(VecRestoreArray(s_.X_, &a), "VecRestoreArray");
+  petsc_check(VecRestoreArray(s_.X_, &a), "VecRestoreArray");
 
   if (op_ == MPI_OP_NULL) MPI_Op_create(guard_reduce, 1, &op_);
   double total[kSlots];
@@ -428,21 +426,12 @@ std::string StabilityGuard::attribute_forces(long scene_id) {
   for (long i = 0; i < n; ++i)
     if (d.scene_id[i] == scene_id) local = i;
   const bool from_good = good_u_.size() == static_cast<std::size_t>(3 * n) && good_step_ >= 0;
-  Vec ug = d.make_ghosted(3);
-  {
-    PetscScalar* a = nullptr;
-    petsc_ok(VecGetArray(ug, &a), "VecGetArray");
-    const double* src = from_good ? good_u_.data() : s_.displacement();
-    std::copy(src, src + 3 * n, a);
-    s_.restore_state();
-    petsc_ok(VecRestoreArray(ug, &a), "VecRestoreArray");
-  }
-  petsc_ok(VecGhostUpdateBegin(ug, INSERT_VALUES, SCATTER_FORWARD), "VecGhostUpdateBegin");
-  petsc_ok(VecGhostUpdateEnd(ug, INSERT_VALUES, SCATTER_FORWARD), "VecGhostUpdateEnd");
-  Vec lf;
-  petsc_ok(VecGhostGetLocalForm(ug, &lf), "VecGhostGetLocalForm");
-  const PetscScalar* ul = nullptr;
-  petsc_ok(VecGetArrayRead(lf, &ul), "VecGetArrayRead");
+  GhostField ug(d, 3);
+  const double* src = from_good ? good_u_.data() : s_.displacement();
+  std::copy(src, src + 3 * n, ug.data());
+  s_.restore_state();
+  ug.exchange();
+  const double* ul = ug.data();
   const std::vector<std::uint8_t> intact = d.bond_intact; // diagnostics must not break bonds
   std::vector<double> scratch(static_cast<std::size_t>(3 * n));
   std::vector<double> mag(s_.terms_.size(), 0.0), total(mag.size(), 0.0);
@@ -459,9 +448,6 @@ std::string StabilityGuard::attribute_forces(long scene_id) {
       mag[k] = std::sqrt(f[0] * f[0] + f[1] * f[1] + f[2] * f[2]) * d.volume[local];
     }
   }
-  petsc_ok(VecRestoreArrayRead(lf, &ul), "VecRestoreArrayRead");
-  petsc_ok(VecGhostRestoreLocalForm(ug, &lf), "VecGhostRestoreLocalForm");
-  VecDestroy(&ug);
   MPI_Allreduce(mag.data(), total.data(), static_cast<int>(mag.size()), MPI_DOUBLE, MPI_SUM,
                 d.comm);
   std::ostringstream o;
@@ -518,10 +504,10 @@ void StabilityGuard::restore_last_good() {
   const long n = d.n_owned;
   s_.restore_state();
   PetscScalar* a = nullptr;
-  petsc_ok(VecGetArray(s_.X_, &a), "VecGetArray");
+  petsc_check(VecGetArray(s_.X_, &a), "VecGetArray");
   std::copy(good_u_.begin(), good_u_.end(), a);
   std::copy(good_v_.begin(), good_v_.end(), a + 3 * n);
-  petsc_ok(VecRestoreArray(s_.X_, &a), "VecRestoreArray");
+  petsc_check(VecRestoreArray(s_.X_, &a), "VecRestoreArray");
 }
 
 void StabilityGuard::write_report(const std::string& dir,

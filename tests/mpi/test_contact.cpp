@@ -95,28 +95,18 @@ TEST(ContactMpi, BodyForceIsMinusTheIceContactForcesOverRanks) {
   auto* c = const_cast<ContactTerm*>(contact_of(s));
   ASSERT_NE(c, nullptr);
   // Re-evaluate only the contact term at the current state (u with current ghosts).
-  Vec ug = d.make_ghosted(3);
-  PetscScalar* a = nullptr;
-  VecGetArray(ug, &a);
+  GhostField ug(d, 3);
   const double* u = s.displacement();
-  for (long k = 0; k < 3 * d.n_owned; ++k) a[k] = u[k];
+  std::copy(u, u + 3 * d.n_owned, ug.data());
   s.restore_state();
-  VecRestoreArray(ug, &a);
-  VecGhostUpdateBegin(ug, INSERT_VALUES, SCATTER_FORWARD);
-  VecGhostUpdateEnd(ug, INSERT_VALUES, SCATTER_FORWARD);
-  Vec local;
-  VecGhostGetLocalForm(ug, &local);
-  const PetscScalar* ul = nullptr;
-  VecGetArrayRead(local, &ul);
+  ug.exchange();
+  const double* ul = ug.data();
   std::vector<double> force(static_cast<std::size_t>(3 * d.n_owned), 0.0);
   ForceInput in;
   in.time = 150 * s.dt();
   in.u = ul;
   in.force = force.data();
   c->add_forces(in);
-  VecRestoreArrayRead(local, &ul);
-  VecGhostRestoreLocalForm(ug, &local);
-  VecDestroy(&ug);
   double mine[3] = {0, 0, 0}, total[3] = {0, 0, 0};
   for (long i = 0; i < d.n_owned; ++i)
     if (d.body[i] == 0)

@@ -1,6 +1,7 @@
 // Ownership and ghost completeness of the distributed Domain, on whatever rank count ctest
 // launches (1, 2, 3).
 #include "icepd/domain/domain.hpp"
+#include "icepd/domain/ghost_field.hpp"
 #include "icepd/run/solver.hpp"
 #include "scenes.hpp"
 
@@ -8,6 +9,7 @@
 #include <mpi.h>
 
 #include <algorithm>
+#include <cstdint>
 #include <numeric>
 
 using namespace icepd;
@@ -62,32 +64,25 @@ void check_domain(PartitionMethod method) {
   }
 
   // A ghost update delivers the owners' values: fill a field with f(scene id) on owned points.
-  Vec v = d.make_ghosted(3);
-  PetscScalar* a = nullptr;
-  VecGetArray(v, &a);
+  GhostField field(d, 3);
   for (long i = 0; i < d.n_owned; ++i)
-    for (int c = 0; c < 3; ++c) a[3 * i + c] = 10.0 * static_cast<double>(d.scene_id[i]) + c;
-  VecRestoreArray(v, &a);
-  VecGhostUpdateBegin(v, INSERT_VALUES, SCATTER_FORWARD);
-  VecGhostUpdateEnd(v, INSERT_VALUES, SCATTER_FORWARD);
-  Vec local;
-  VecGhostGetLocalForm(v, &local);
-  const PetscScalar* l = nullptr;
-  VecGetArrayRead(local, &l);
+    for (int c = 0; c < 3; ++c)
+      field.data()[3 * i + c] = 10.0 * static_cast<double>(d.scene_id[i]) + c;
+  field.exchange();
   for (long g = 0; g < d.n_local(); ++g)
     for (int c = 0; c < 3; ++c)
-      ASSERT_EQ(l[3 * g + c], 10.0 * static_cast<double>(d.scene_id[g]) + c) << "point " << g;
-  VecRestoreArrayRead(local, &l);
-  VecGhostRestoreLocalForm(v, &local);
+      ASSERT_EQ(field.data()[3 * g + c], 10.0 * static_cast<double>(d.scene_id[g]) + c)
+          << "point " << g;
+  // The rows are 64-byte aligned (the vector kernels' loads rely on it).
+  ASSERT_EQ(reinterpret_cast<std::uintptr_t>(field.data()) % 64, 0u);
 
   // Natural-order scatter puts row r at scene id r.
-  Vec nat = d.to_natural(v, 3);
+  Vec nat = d.to_natural(field.vec(), 3);
   const PetscScalar* n = nullptr;
   VecGetArrayRead(nat, &n);
   for (long r = 0; r < d.natural_rows; ++r)
     ASSERT_EQ(n[3 * r], 10.0 * static_cast<double>(d.natural_first + r));
   VecRestoreArrayRead(nat, &n);
-  VecDestroy(&v);
 }
 
 } // namespace

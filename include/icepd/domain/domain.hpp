@@ -78,8 +78,6 @@ public:
   // Damage per owned point: broken fraction of its initial family (0 for empty families).
   void damage(std::vector<double>& out) const;
 
-  // Vec with block size bs, n_owned blocks here, ghosts for this rank's ghost points.
-  Vec make_ghosted(int bs) const;
   // Current positions x + u of every local point as padded rows (x, y, z, 0): the layout the
   // vector bond kernels load with one 256-bit read per neighbour. y4 holds 4 * n_local().
   void padded_positions(const double* u, double* y4) const;

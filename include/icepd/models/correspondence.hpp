@@ -9,7 +9,10 @@
 // rules for unsupported points and retention, and the stable time step.
 #pragma once
 
+#include "icepd/domain/ghost_field.hpp"
 #include "icepd/models/forces.hpp"
+
+#include <memory>
 
 #include <petscvec.h>
 
@@ -123,9 +126,8 @@ private:
   int cells_[3] = {0, 0, 0};
   std::vector<double> point_bound_, cell_max_, around_max_;
 
-  std::vector<double> block_storage_; // Silling 2017: block_vec_'s array (64-byte aligned rows)
-  Vec block_vec_ = nullptr;           // ghosted, block_size_ per point: A (+ H, stabilisation data)
-  Vec strain_vec_ = nullptr;          // ghosted, 6 per point: E (equivalent-strain failure only)
+  std::unique_ptr<GhostField> block_field_;  // block_size_ per point: A (+ H, stabilisation data)
+  std::unique_ptr<GhostField> strain_field_; // 6 per point: E (equivalent-strain failure only)
 };
 
 } // namespace icepd

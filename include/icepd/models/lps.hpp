@@ -6,7 +6,10 @@
 // dilatation of owned points, ghost exchange of theta, then forces. Critical-stretch failure.
 #pragma once
 
+#include "icepd/domain/ghost_field.hpp"
 #include "icepd/models/forces.hpp"
+
+#include <memory>
 
 namespace icepd {
 
@@ -60,8 +63,8 @@ private:
   std::vector<double> theta_;      // per local point
   std::vector<double> y_storage_;  // 4 per local point: x + u, and dil_coef in the 4th
   double* y_ = nullptr;            // y_storage_ from its first 64-byte boundary
-  Vec theta_ghosted_ = nullptr;    // theta exchange (owned -> ghosts)
-  double dissipated_ = 0.0;        // J, this rank's running sum (energy balance)
+  std::unique_ptr<GhostField> theta_field_; // theta exchange (owned -> ghosts)
+  double dissipated_ = 0.0;                 // J, this rank's running sum (energy balance)
   // Bonds of one row broken in this pass, with their extension e, |xi| and w V_n (one per row
   // the vector pass interleaves).
   struct BreakScratch {

@@ -4,6 +4,7 @@
 
 #include "icepd/domain/discretization.hpp"
 #include "icepd/domain/domain.hpp"
+#include "icepd/domain/ghost_field.hpp"
 #include "icepd/domain/partition.hpp"
 #include "icepd/io/io.hpp"
 #include "icepd/models/forces.hpp"
@@ -155,8 +156,8 @@ private:
   double dt_ = 0.0;
   long planned_steps_ = 0;
 
-  Vec X_ = nullptr;       // TS solution [u | v] per rank
-  Vec u_ghost_ = nullptr; // displacement with ghosts
+  Vec X_ = nullptr;                     // TS solution [u | v] per rank
+  std::unique_ptr<GhostField> u_ghost_; // displacement with ghosts
   IS is_u_ = nullptr, is_v_ = nullptr;
   TS ts_ = nullptr;
   mutable Vec u_view_ = nullptr, v_view_ = nullptr;
