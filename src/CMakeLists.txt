@@ -12,7 +12,7 @@ icepd_layer(core
   SOURCES)
 icepd_layer(scene
   DEPENDS core
-  SOURCES scene/scene.cpp)
+  SOURCES scene/scene.cpp scene/scene_json.cpp)
 icepd_layer(domain
   DEPENDS scene core
   SOURCES domain/discretization.cpp domain/partition.cpp domain/domain.cpp)

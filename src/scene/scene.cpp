@@ -1109,6 +1109,46 @@ Scene parse_impl(const std::string& text, const std::string& file,
 
 } // namespace
 
+std::string scene_word(ModelKind v) {
+  return name_of(kModels, v);
+}
+std::string scene_word(FailureKind v) {
+  return name_of(kFailure, v);
+}
+std::string scene_word(InfluenceKind v) {
+  return name_of(kInfluence, v);
+}
+std::string scene_word(StressMeasure v) {
+  return name_of(kStress, v);
+}
+std::string scene_word(StabilizationKind v) {
+  return name_of(kStabilization, v);
+}
+std::string scene_word(Integrator v) {
+  return name_of(kIntegrators, v);
+}
+std::string scene_word(ShapeKind v) {
+  return name_of(kShapes, v);
+}
+std::string scene_word(BoundaryKind v) {
+  return name_of(kBoundaryKinds, v);
+}
+std::string scene_word(RegionKind v) {
+  return name_of(kRegions, v);
+}
+std::string scene_word(PartitionMethod v) {
+  return name_of(kPartition, v);
+}
+std::string scene_word(RigidRepresentation v) {
+  return name_of(kRepresentation, v);
+}
+std::string axis_word(int axis) {
+  return name_of(kAxes, axis);
+}
+std::string side_word(int side) {
+  return name_of(kSides, side);
+}
+
 const Material& Scene::material_of(const Body& body) const {
   std::string key;
   for (std::size_t i = 0; i < bodies.size(); ++i)

@@ -164,6 +164,23 @@ struct Scene {
   [[noreturn]] void fail(const std::string& key_path, const std::string& message) const;
 };
 
+// The scene-file word of an enum value, exactly as the parser accepts it ("pmb", "svk",
+// "critical_stretch", ...); axis 0/1/2 -> "x"/"y"/"z", Side -> "xmin", ... From the parser's
+// own word tables, so the resolved scene (scene_json.hpp) spells them as the parser reads them.
+std::string scene_word(ModelKind v);
+std::string scene_word(FailureKind v);
+std::string scene_word(InfluenceKind v);
+std::string scene_word(StressMeasure v);
+std::string scene_word(StabilizationKind v);
+std::string scene_word(Integrator v);
+std::string scene_word(ShapeKind v);
+std::string scene_word(BoundaryKind v);
+std::string scene_word(RegionKind v);
+std::string scene_word(PartitionMethod v);
+std::string scene_word(RigidRepresentation v);
+std::string axis_word(int axis);
+std::string side_word(int side);
+
 // Parse and validate a scene file. overrides are "key.path=value" pairs applied before
 // validation (lists by index: "bodies.1.motion.velocity=[0.5,0,0]"). Throws InputError.
 Scene load_scene(const std::string& path, const std::vector<std::string>& overrides = {});
