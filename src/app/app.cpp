@@ -5,6 +5,7 @@
 #include "icepd/run/solver.hpp"
 #include "icepd/run/stability.hpp"
 #include "icepd/scene/scene.hpp"
+#include "icepd/scene/scene_json.hpp"
 
 #include <mpi.h>
 #include <petscsys.h>
@@ -25,6 +26,7 @@ const char* usage =
     "                            [--restart CHECKPOINT.h5|latest]\n"
     "                            [PETSc options, e.g. -ts_max_steps N -log_view]\n"
     "       icepd check SCENE.yaml [--set key.path=value]...\n"
+    "       icepd scene SCENE.yaml [--set key.path=value]...   (print the resolved scene as JSON)\n"
     "       icepd --version\n";
 
 struct Args {
@@ -83,9 +85,12 @@ std::string parse_args(int argc, char** argv, Args& a) {
   }
   a.petsc.push_back(nullptr);
   if (a.command == "version" || a.command == "help") return "";
-  if (a.command != "run" && a.command != "check")
+  if (a.command != "run" && a.command != "check" && a.command != "scene")
     return a.command.empty() ? "no command given" : "unknown command '" + a.command + "'";
   if (a.scene.empty()) return "'" + a.command + "' needs a scene file";
+  if (a.command == "scene" &&
+      (!a.output.empty() || !a.restart.empty() || a.overwrite || a.quiet || a.petsc.size() > 2))
+    return "'scene' takes a scene file and --set overrides only";
   if (!a.restart.empty() && a.overwrite)
     return "--restart continues a run and --overwrite replaces it: give one of them";
   return "";
@@ -107,6 +112,16 @@ int main_entry(int argc, char** argv) {
   if (!arg_error.empty()) {
     std::fprintf(stderr, "icepd: %s\n%s", arg_error.c_str(), usage);
     return 2;
+  }
+  if (args.command == "scene") { // no MPI, no PETSc: the resolved scene on stdout, nothing else
+    try {
+      const std::string text = scene_json_text(load_scene(args.scene, args.overrides));
+      std::fwrite(text.data(), 1, text.size(), stdout);
+      return std::fflush(stdout) == 0 ? 0 : 1;
+    } catch (const InputError& e) {
+      std::fprintf(stderr, "icepd: error: %s\n", e.what());
+      return 2;
+    }
   }
   int pargc = static_cast<int>(args.petsc.size()) - 1;
   char** pargv = args.petsc.data();

@@ -1,6 +1,7 @@
 // Checkpoint/restart. A checkpoint is one HDF5 file written collectively over MPI-IO:
 //   attributes on "/": format, format_version, step, time, dt, history_rows, points, bonds,
-//                      max_family, scene (effective YAML), scene_hash, version, ranks, complete
+//                      max_family, scene (effective YAML), scene_json (resolved scene),
+//                      version, ranks, complete
 //   /displacement (N,3), /velocity (N,3)   f64, scene-id order
 //   /family_size (N,)                      i32, bonds of point p (scene-id order)
 //   /bond_intact (B,)                      u8, each point's family in family order (families are
@@ -19,9 +20,10 @@
 #include "icepd/io/io.hpp"
 #include "icepd/run/solver.hpp"
 #include "icepd/run/stability.hpp"
+#include "icepd/scene/scene_json.hpp"
 
 #include <hdf5.h>
-#include <yaml-cpp/yaml.h>
+#include <nlohmann/json.hpp>
 
 #include <algorithm>
 #include <cerrno>
@@ -33,7 +35,6 @@
 #include <cstring>
 #include <fcntl.h>
 #include <filesystem>
-#include <map>
 #include <sstream>
 #include <stdexcept>
 #include <thread>
@@ -282,52 +283,6 @@ int words_for(long family) {
 }
 
 // ---------------------------------------------------------------------------------------------
-// Scene comparison: flatten the YAML tree to "path = value" lines.
-
-void flatten(const YAML::Node& node, const std::string& path,
-             std::map<std::string, std::string>& out) {
-  if (node.IsMap()) {
-    for (const auto& kv : node) {
-      const std::string key = kv.first.as<std::string>();
-      flatten(kv.second, path.empty() ? key : path + "." + key, out);
-    }
-  } else if (node.IsSequence()) {
-    for (std::size_t i = 0; i < node.size(); ++i)
-      flatten(node[i], path + "." + std::to_string(i), out);
-    if (node.size() == 0) out[path] = "[]";
-  } else if (node.IsScalar()) {
-    out[path] = node.Scalar();
-  } else {
-    out[path] = "~";
-  }
-}
-
-bool may_change_on_restart(const std::string& key) {
-  auto under = [&](const std::string& prefix) {
-    return key == prefix || key.rfind(prefix + ".", 0) == 0;
-  };
-  return under("description") || under("output") || under("checkpoint") || under("time.end_time") ||
-         under("time.steps");
-}
-
-std::map<std::string, std::string> essential_keys(const std::string& yaml) {
-  std::map<std::string, std::string> all, kept;
-  flatten(YAML::Load(yaml), "", all);
-  for (const auto& [k, v] : all)
-    if (!may_change_on_restart(k)) kept[k] = v;
-  return kept;
-}
-
-std::string scene_hash(const std::string& yaml) {
-  std::uint64_t h = 1469598103934665603ULL; // FNV-1a over the essential "key=value" lines
-  for (const auto& [k, v] : essential_keys(yaml))
-    for (unsigned char c : k + "=" + v + "\n") h = (h ^ c) * 1099511628211ULL;
-  char buf[32];
-  std::snprintf(buf, sizeof buf, "%016llx", static_cast<unsigned long long>(h));
-  return buf;
-}
-
-// ---------------------------------------------------------------------------------------------
 // Signals
 
 volatile std::sig_atomic_t g_signal = 0;
@@ -435,25 +390,24 @@ std::string resolve_restart(MPI_Comm comm, const std::string& argument,
   return path;
 }
 
-std::string scene_difference(const std::string& written_scene_yaml, const Scene& scene) {
-  const auto before = essential_keys(written_scene_yaml);
-  const auto now = essential_keys(scene.yaml_text);
-  auto b = before.begin();
-  auto n = now.begin();
-  const std::string rule = " (only description, time.end_time, time.steps, output.* and "
-                           "checkpoint.* may change on restart)";
-  while (b != before.end() || n != now.end()) {
-    if (n == now.end() || (b != before.end() && b->first < n->first))
-      return "key '" + b->first + "' is '" + b->second + "' there and absent here" + rule;
-    if (b == before.end() || n->first < b->first)
-      return "key '" + n->first + "' is '" + n->second + "' here and absent there" + rule;
-    if (b->second != n->second)
-      return "key '" + b->first + "' is '" + b->second + "' there and '" + n->second + "' here" +
-             rule;
-    ++b;
-    ++n;
+std::string scene_difference(const CheckpointInfo& written, const Scene& scene) {
+  // Both sides through the text, so they are normalised alike (invalid UTF-8 replaced).
+  const SceneJson now = parse_scene_json(scene_json_text(scene), scene.source_path);
+  SceneJson before;
+  if (!written.scene_json.empty()) {
+    before = parse_scene_json(written.scene_json,
+                              "checkpoint '" + written.path + "' (attribute scene_json)");
+  } else { // written before checkpoints held the resolved scene: resolve its YAML now
+    const std::string source = "checkpoint '" + written.path + "' (attribute scene)";
+    before = parse_scene_json(scene_json_text(parse_scene(written.scene_yaml, source)), source);
   }
-  return "";
+  const std::vector<std::string> conflicts = restart_conflicts(before, now);
+  std::string out;
+  for (const std::string& c : conflicts) out += (out.empty() ? "" : "; ") + c;
+  if (!out.empty())
+    out += " (only description, time.end_time, time.steps, output.* and checkpoint.* may change "
+           "on restart)";
+  return out;
 }
 
 std::string write_checkpoint(Solver& solver, const std::string& dir, long history_rows, long keep) {
@@ -540,7 +494,7 @@ std::string write_checkpoint(Solver& solver, const std::string& dir, long histor
     f.attr<std::int64_t>("bonds", H5T_STD_I64LE, H5T_NATIVE_INT64, total_bonds);
     f.attr<std::int64_t>("ranks", H5T_STD_I64LE, H5T_NATIVE_INT64, CheckpointAccess::ranks(solver));
     f.attr_string("scene", solver.scene().yaml_text);
-    f.attr_string("scene_hash", scene_hash(solver.scene().yaml_text));
+    f.attr_string("scene_json", scene_json_text(solver.scene()));
     f.attr_string("version", ICEPD_VERSION);
     for (const auto& term : CheckpointAccess::terms(solver)) {
       const std::vector<double> values = term->checkpoint_state(); // collective
@@ -642,7 +596,9 @@ CheckpointInfo load_checkpoint(Solver& solver, const std::string& path) {
     info.points = static_cast<long>(f.read_attr<std::int64_t>("points", H5T_NATIVE_INT64));
     info.bonds = static_cast<long>(f.read_attr<std::int64_t>("bonds", H5T_NATIVE_INT64));
     info.scene_yaml = f.read_attr_string("scene");
-    const std::string diff = scene_difference(info.scene_yaml, solver.scene());
+    if (H5Aexists(f.file.get(), "scene_json") > 0)
+      info.scene_json = f.read_attr_string("scene_json");
+    const std::string diff = scene_difference(info, solver.scene());
     if (!diff.empty())
       throw std::runtime_error("icepd: checkpoint '" + path +
                                "' was written for a different scene: " + diff);

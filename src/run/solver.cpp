@@ -6,6 +6,7 @@
 #include "icepd/models/correspondence.hpp"
 #include "icepd/run/checkpoint.hpp"
 #include "icepd/run/stability.hpp"
+#include "icepd/scene/scene_json.hpp"
 
 #include <sys/resource.h>
 
@@ -841,8 +842,10 @@ RunResult Solver::run(const RunOptions& options) {
           message = "icepd: cannot create output directory '" + dir + "': " + ec.message();
         }
       }
-      if (!problem)
+      if (!problem) {
         write_text_file_atomic((fs::path(dir) / "scene.yaml").string(), scene_.yaml_text);
+        write_text_file_atomic((fs::path(dir) / "scene.json").string(), scene_json_text(scene_));
+      }
     }
     MPI_Bcast(&problem, 1, MPI_INT, 0, comm_);
     if (problem) throw InputError(rank_ == 0 ? message : "output directory problem (see rank 0)");

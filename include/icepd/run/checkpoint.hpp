@@ -31,6 +31,7 @@ struct CheckpointInfo {
   long points = 0;
   long bonds = 0;
   std::string scene_yaml; // effective scene of the run that wrote it
+  std::string scene_json; // its resolved scene (scene_json.hpp); empty in older checkpoints
 };
 
 // Step number encoded in a file name "checkpoint-<step>.h5", or -1 if the name is not one.
@@ -43,10 +44,12 @@ std::string latest_checkpoint(const std::string& dir);
 std::string resolve_restart(MPI_Comm comm, const std::string& argument,
                             const std::string& output_dir);
 
-// Empty if a checkpoint written for `written_scene_yaml` may be continued by `scene`, else the
-// reason (names the first differing key). Only description, time.end_time, time.steps,
-// output.* and checkpoint.* may differ.
-std::string scene_difference(const std::string& written_scene_yaml, const Scene& scene);
+// Empty if the checkpoint `written` (its scene_json, or for older checkpoints its scene_yaml
+// parsed and resolved) may be continued by `scene`, else the reason: every differing key with
+// both resolved values (restart_conflicts, scene_json.hpp). Only description, time.end_time,
+// time.steps, output.* and checkpoint.* may differ. Throws InputError if the stored scene
+// cannot be read.
+std::string scene_difference(const CheckpointInfo& written, const Scene& scene);
 
 // Collective: write the solver's current state as <dir>/checkpoint-<step>.h5 (atomically) and
 // delete all but the newest `keep` checkpoints. history_rows: meaningful on rank 0.
