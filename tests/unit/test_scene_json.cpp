@@ -18,12 +18,9 @@ namespace {
 
 const std::string kScene = R"(name: small
 lattice: {spacing: 0.01}
-materials:
-  ice: {model: pmb, density: 900, youngs_modulus: 1.0e8}
+materials: {ice: {model: pmb, density: 900, youngs_modulus: 1.0e8}}
 bodies:
-  - name: ice
-    material: ice
-    shape: {type: box, min: [0, 0, 0], max: [0.1, 0.1, 0.05]}
+  - {name: ice, material: ice, shape: {type: box, min: [0, 0, 0], max: [0.1, 0.1, 0.05]}}
   - name: pile
     rigid: true
     shape: {type: cylinder, base: [0.2, 0.05, 0], axis: z, radius: 0.02, length: 0.1}
