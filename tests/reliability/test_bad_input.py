@@ -8,10 +8,10 @@ import shutil
 import tempfile
 import unittest
 
-import relib
+import icepd_run as ir
 
-BAD = os.path.join(relib.SOURCE, "tests", "scenes", "bad")
-GOOD = os.path.join(relib.SCENES, "pmb-pull.yaml")
+BAD = ir.scene_path("tests", "scenes", "bad")
+GOOD = ir.scene_path("tests", "reliability", "scenes", "pmb-pull.yaml")
 
 
 def error_lines(result):
@@ -24,17 +24,17 @@ class BadInputTest(unittest.TestCase):
     def setUpClass(cls):
         cls.tmp = tempfile.mkdtemp(prefix="icepd-bad-")
         cls.previous = os.path.join(cls.tmp, "previous")
-        r = relib.run(["run", GOOD, "-o", cls.previous, "--quiet", "--set", "time.steps=20"])
+        r = ir.icepd(["run", GOOD, "-o", cls.previous, "--quiet", "--set", "time.steps=20"])
         if r.returncode != 0:
             raise RuntimeError("valid run failed:\n" + r.stdout + r.stderr)
-        cls.previous_hashes = relib.tree_hashes(cls.previous)
+        cls.previous_hashes = ir.tree_hashes(cls.previous)
 
     @classmethod
     def tearDownClass(cls):
         shutil.rmtree(cls.tmp, ignore_errors=True)
 
     def assert_untouched(self):
-        self.assertEqual(relib.tree_hashes(self.previous), self.previous_hashes,
+        self.assertEqual(ir.tree_hashes(self.previous), self.previous_hashes,
                          "a failed run changed the existing output directory")
 
     def test_every_corpus_file_fails_with_its_message_and_touches_nothing(self):
@@ -44,7 +44,7 @@ class BadInputTest(unittest.TestCase):
         def one(path):
             with open(path, encoding="utf-8", errors="replace") as f:
                 first = f.readline().rstrip("\n")
-            return path, first, relib.run(["run", path, "-o", self.previous], timeout=120)
+            return path, first, ir.icepd(["run", path, "-o", self.previous], timeout=120)
 
         with concurrent.futures.ThreadPoolExecutor(max_workers=2) as pool:
             results = list(pool.map(one, files))
@@ -66,7 +66,7 @@ class BadInputTest(unittest.TestCase):
 
     def test_missing_scene_file(self):
         missing = os.path.join(self.tmp, "no-such-scene.yaml")
-        r = relib.run(["run", missing, "-o", self.previous])
+        r = ir.icepd(["run", missing, "-o", self.previous])
         self.assertNotEqual(r.returncode, 0)
         lines = error_lines(r)
         self.assertEqual(len(lines), 1, r.stderr)
@@ -76,7 +76,7 @@ class BadInputTest(unittest.TestCase):
 
     def test_directory_with_another_run_is_refused_without_overwrite(self):
         # A valid but different scene (another step count) into the directory of a previous run.
-        r = relib.run(["run", GOOD, "-o", self.previous, "--set", "time.steps=30", "--quiet"])
+        r = ir.icepd(["run", GOOD, "-o", self.previous, "--set", "time.steps=30", "--quiet"])
         self.assertNotEqual(r.returncode, 0)
         lines = error_lines(r)
         self.assertEqual(len(lines), 1, r.stderr)
@@ -90,7 +90,7 @@ class BadInputTest(unittest.TestCase):
             f.write("not a directory\n")
         for out in (os.path.join(a_file, "out"), a_file, "/proc/icepd-cannot-create-here"):
             with self.subTest(out=out):
-                r = relib.run(["run", GOOD, "-o", out, "--quiet", "--set", "time.steps=5"])
+                r = ir.icepd(["run", GOOD, "-o", out, "--quiet", "--set", "time.steps=5"])
                 self.assertNotEqual(r.returncode, 0)
                 lines = error_lines(r)
                 self.assertEqual(len(lines), 1, r.stderr)
@@ -103,7 +103,7 @@ class BadInputTest(unittest.TestCase):
         parent = os.path.join(self.tmp, "read-only")
         os.mkdir(parent, 0o555)
         try:
-            r = relib.run(["run", GOOD, "-o", os.path.join(parent, "out"), "--quiet"])
+            r = ir.icepd(["run", GOOD, "-o", os.path.join(parent, "out"), "--quiet"])
             self.assertNotEqual(r.returncode, 0)
             self.assertEqual(len(error_lines(r)), 1, r.stderr)
             self.assertIn("cannot create output directory", r.stderr)
@@ -118,7 +118,7 @@ class BadInputTest(unittest.TestCase):
             (["--restart", GOOD, "-o", self.previous], "not an HDF5 file"),
         ):
             with self.subTest(args=args):
-                r = relib.run(["run", GOOD, "--quiet"] + args)
+                r = ir.icepd(["run", GOOD, "--quiet"] + args)
                 self.assertNotEqual(r.returncode, 0)
                 lines = error_lines(r)
                 self.assertEqual(len(lines), 1, r.stderr)

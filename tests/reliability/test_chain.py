@@ -11,10 +11,10 @@ import unittest
 import h5py
 import numpy as np
 
-import relib
+import icepd_run as ir
 
-SCRIPT = os.path.join(relib.SOURCE, "jobs", "slurm", "chain.sbatch")
-SCENE = os.path.join(relib.SCENES, "pmb-pull.yaml")
+SCRIPT = os.path.join(ir.JOBS, "slurm", "chain.sbatch")
+SCENE = ir.scene_path("tests", "reliability", "scenes", "pmb-pull.yaml")
 
 
 class ChainTest(unittest.TestCase):
@@ -25,7 +25,7 @@ class ChainTest(unittest.TestCase):
         with open(self.fake, "w") as f:
             f.write('#!/bin/bash\necho "$@" >> "%s"\necho "Submitted batch job 42"\n' % self.calls)
         os.chmod(self.fake, 0o755)
-        self.env = {"ICEPD": relib.BIN, "ICEPD_LAUNCH": "", "ICEPD_SBATCH": self.fake,
+        self.env = {"ICEPD": ir.BIN, "ICEPD_LAUNCH": "", "ICEPD_SBATCH": self.fake,
                     "SLURM_JOB_ID": ""}
         self.out = os.path.join(self.tmp, "out")
 
@@ -39,8 +39,8 @@ class ChainTest(unittest.TestCase):
             return [l.split() for l in f if l.strip()]
 
     def start_script(self, env):
-        return relib.Background([], env=env,
-                                argv=["/bin/bash", SCRIPT, SCENE, self.out, "--quiet"])
+        return ir.Background([], env=env,
+                             argv=["/bin/bash", SCRIPT, SCENE, self.out, "--quiet"])
 
     def test_wall_time_warning_resubmits_until_complete(self):
         first = self.start_script(dict(self.env, ICEPD_TEST_STALL_AT_STEP="120"))

@@ -11,9 +11,10 @@ import subprocess
 import tempfile
 import unittest
 
-import relib
+import icepd_run as ir
 
-SCENE = os.path.join(relib.SCENES, "pmb-pull.yaml")  # fields and checkpoints every 50 steps
+# fields and checkpoints every 50 steps
+SCENE = ir.scene_path("tests", "reliability", "scenes", "pmb-pull.yaml")
 # Many planned steps: the estimate is large against its printed rounding, so a wrong product
 # shows (at 0.1 ms/step: 20 min, printed to 0.05 min).
 MANY = ["--set", "time.steps=12000000"]
@@ -38,9 +39,9 @@ class CheckEstimateTest(unittest.TestCase):
 
     def check(self, args, ranks=None):
         """icepd check in an empty working directory; returns the CompletedProcess."""
-        return subprocess.run(relib.command(["check", SCENE] + list(args), ranks), cwd=self.tmp,
+        return subprocess.run(ir.command(["check", SCENE] + list(args), ranks), cwd=self.tmp,
                               capture_output=True, text=True, env=dict(os.environ),
-                              timeout=relib.TIMEOUT)
+                              timeout=ir.TIMEOUT)
 
     def assert_estimate_is_steps_times_measured(self, p, ranks):
         self.assertEqual(p.returncode, 0, p.stdout + p.stderr)
@@ -102,7 +103,7 @@ class CheckEstimateTest(unittest.TestCase):
 
     def test_run_points_to_its_progress_lines(self):
         out = os.path.join(self.tmp, "run")
-        p = relib.run(["run", SCENE, "-o", out, "--set", "time.steps=5"])
+        p = ir.icepd(["run", SCENE, "-o", out, "--set", "time.steps=5"])
         self.assertEqual(p.returncode, 0, p.stderr)
         self.assertRegex(p.stdout, r"(?m)^estimate\s+see the progress lines' ETA$")
         self.assertNotIn("measured", p.stdout)

@@ -12,9 +12,10 @@ import unittest
 import h5py
 import numpy as np
 
-import relib
+import icepd_run as ir
 
-SCENE = os.path.join(relib.SCENES, "pmb-pull.yaml")  # 300 steps, checkpoint every 50, keep 2
+# 300 steps, checkpoint every 50, keep 2
+SCENE = ir.scene_path("tests", "reliability", "scenes", "pmb-pull.yaml")
 EXIT_CHECKPOINTED = 75
 
 
@@ -50,7 +51,7 @@ class RestartTest(unittest.TestCase):
     def setUpClass(cls):
         cls.tmp = tempfile.mkdtemp(prefix="icepd-restart-")
         cls.ref = os.path.join(cls.tmp, "reference")
-        r = relib.run(["run", SCENE, "-o", cls.ref, "--quiet"], ranks=2)
+        r = ir.icepd(["run", SCENE, "-o", cls.ref, "--quiet"], ranks=2)
         if r.returncode != 0:
             raise RuntimeError("reference run failed:\n" + r.stdout + r.stderr)
         cls.ref_history = history(os.path.join(cls.ref, "history.h5"))
@@ -83,7 +84,7 @@ class RestartTest(unittest.TestCase):
     def interrupted_run(self, name, env, marker):
         """Start a 2-rank run, wait for the test hook's marker, SIGKILL the whole job."""
         out = os.path.join(self.tmp, name)
-        job = relib.Background(["run", SCENE, "-o", out, "--quiet"], ranks=2, env=env)
+        job = ir.Background(["run", SCENE, "-o", out, "--quiet"], ranks=2, env=env)
         found = job.wait_for(marker)
         job.kill_group()
         self.assertTrue(found, "marker not seen:\n" + job.text())
@@ -104,7 +105,7 @@ class RestartTest(unittest.TestCase):
             with self.subTest(ranks=ranks):
                 copy = out + f"-np{ranks}"
                 shutil.copytree(out, copy)
-                r = relib.run(["run", SCENE, "-o", copy, "--quiet", "--restart", "latest"], ranks=ranks)
+                r = ir.icepd(["run", SCENE, "-o", copy, "--quiet", "--restart", "latest"], ranks=ranks)
                 self.assertEqual(r.returncode, 0, r.stdout + r.stderr)
                 self.assert_same_as_reference(copy, bitwise_history=(ranks == 2))
 
@@ -119,8 +120,8 @@ class RestartTest(unittest.TestCase):
             with self.subTest(ranks=ranks):
                 copy = out + f"-np{ranks}"
                 shutil.copytree(out, copy)
-                r = relib.run(["run", SCENE, "-o", copy, "--quiet", "--restart", "latest"],
-                              ranks=ranks)
+                r = ir.icepd(["run", SCENE, "-o", copy, "--quiet", "--restart", "latest"],
+                             ranks=ranks)
                 self.assertEqual(r.returncode, 0, r.stdout + r.stderr)
                 self.assert_same_as_reference(copy, bitwise_history=(ranks == 2),
                                               columns="ledger")
@@ -138,18 +139,18 @@ class RestartTest(unittest.TestCase):
     def test_per_point_term_state_larger_than_an_attribute(self):
         # 10,800 correspondence points: the term's per-point state (86 KB) exceeds HDF5's 64 KiB
         # attribute limit, which made the paper plate's first checkpoint abort the run.
-        scene = os.path.join(relib.SCENES, "corr-plate.yaml")
+        scene = ir.scene_path("tests", "reliability", "scenes", "corr-plate.yaml")
         ref = os.path.join(self.tmp, "corr-reference")
-        r = relib.run(["run", scene, "-o", ref, "--quiet"], ranks=2)
+        r = ir.icepd(["run", scene, "-o", ref, "--quiet"], ranks=2)
         self.assertEqual(r.returncode, 0, r.stdout + r.stderr)
         self.assertIn("checkpoint-00000004.h5", os.listdir(ref))
         out = os.path.join(self.tmp, "corr-killed")
-        job = relib.Background(["run", scene, "-o", out, "--quiet"], ranks=2,
-                               env={"ICEPD_TEST_STALL_AT_STEP": "5"})
+        job = ir.Background(["run", scene, "-o", out, "--quiet"], ranks=2,
+                            env={"ICEPD_TEST_STALL_AT_STEP": "5"})
         found = job.wait_for("stalled at step 5")
         job.kill_group()
         self.assertTrue(found, "marker not seen:\n" + job.text())
-        r = relib.run(["run", scene, "-o", out, "--quiet", "--restart", "latest"], ranks=1)
+        r = ir.icepd(["run", scene, "-o", out, "--quiet", "--restart", "latest"], ranks=1)
         self.assertEqual(r.returncode, 0, r.stdout + r.stderr)
         want, got = fields(os.path.join(ref, "fields.h5")), fields(os.path.join(out, "fields.h5"))
         self.assertEqual(sorted(got), sorted(want))
@@ -163,7 +164,7 @@ class RestartTest(unittest.TestCase):
         self.assertIn("checkpoint-00000150.h5.tmp", names)  # finished but never renamed
         self.assertNotIn("checkpoint-00000150.h5", names)
         self.assertIn("checkpoint-00000100.h5", names)
-        r = relib.run(["run", SCENE, "-o", out, "--restart", "latest"], ranks=2)
+        r = ir.icepd(["run", SCENE, "-o", out, "--restart", "latest"], ranks=2)
         self.assertEqual(r.returncode, 0, r.stdout + r.stderr)
         self.assertIn("restarting from " + os.path.join(out, "checkpoint-00000100.h5"),
                       r.stdout)
@@ -172,8 +173,8 @@ class RestartTest(unittest.TestCase):
 
     def check_signal_stop(self, ranks, sig, name):
         out = os.path.join(self.tmp, name)
-        job = relib.Background(["run", SCENE, "-o", out, "--quiet"], ranks=ranks,
-                               env={"ICEPD_TEST_STALL_AT_STEP": "120"})
+        job = ir.Background(["run", SCENE, "-o", out, "--quiet"], ranks=ranks,
+                            env={"ICEPD_TEST_STALL_AT_STEP": "120"})
         self.assertTrue(job.wait_for("stalled at step 120"), job.text())
         job.signal(sig)
         rc = job.wait()
@@ -185,10 +186,10 @@ class RestartTest(unittest.TestCase):
         lines = [l for l in text.splitlines() if "continue with" in l]
         self.assertEqual(len(lines), 1, text)
         argv = shlex.split(lines[0].split(": ", 2)[2])
-        self.assertEqual(argv[0], relib.BIN)
+        self.assertEqual(argv[0], ir.BIN)
         self.assertEqual(argv[-2:], ["--restart", "latest"])
         # Continue exactly as told (here on 2 ranks).
-        r = relib.run(argv[1:], ranks=2)
+        r = ir.icepd(argv[1:], ranks=2)
         self.assertEqual(r.returncode, 0, r.stdout + r.stderr)
         self.assert_same_as_reference(out, bitwise_history=(ranks == 2))
 
@@ -201,21 +202,22 @@ class RestartTest(unittest.TestCase):
     def test_restart_refuses_another_scene_and_allows_longer_end(self):
         src = os.path.join(self.tmp, "for-refusal")
         shutil.copytree(self.ref, src)
-        before = relib.tree_hashes(src)
-        r = relib.run(["run", SCENE, "-o", src, "--restart", "latest",
-                       "--set", "materials.ice.density=910"])
+        before = ir.tree_hashes(src)
+        r = ir.icepd(["run", SCENE, "-o", src, "--restart", "latest",
+                     "--set", "materials.ice.density=910"])
         self.assertEqual(r.returncode, 2, r.stdout + r.stderr)
         err = [l for l in r.stderr.splitlines() if l.strip()]
         self.assertEqual(len(err), 1, r.stderr)
         self.assertIn("different scene", err[0])
         self.assertIn("materials.ice.density", err[0])
-        self.assertEqual(relib.tree_hashes(src), before, "a refused restart touched the outputs")
-        r = relib.run(["run", SCENE, "-o", src, "--restart", "latest", "--overwrite"])
+        self.assertIn("is 900.0 there and 910.0 here", err[0])  # resolved values, both sides
+        self.assertEqual(ir.tree_hashes(src), before, "a refused restart touched the outputs")
+        r = ir.icepd(["run", SCENE, "-o", src, "--restart", "latest", "--overwrite"])
         self.assertNotEqual(r.returncode, 0)
-        self.assertEqual(relib.tree_hashes(src), before)
+        self.assertEqual(ir.tree_hashes(src), before)
         # Extending the run is allowed: continue from step 300 to 350.
-        r = relib.run(["run", SCENE, "-o", src, "--quiet", "--restart", "latest",
-                       "--set", "time.steps=350"], ranks=2)
+        r = ir.icepd(["run", SCENE, "-o", src, "--quiet", "--restart", "latest",
+                     "--set", "time.steps=350"], ranks=2)
         self.assertEqual(r.returncode, 0, r.stdout + r.stderr)
         got = history(os.path.join(src, "history.h5"))
         np.testing.assert_array_equal(got["step"], np.arange(351))

@@ -13,9 +13,10 @@ import unittest
 import h5py
 import numpy as np
 
-import relib
+import icepd_run as ir
 
-SCENE = os.path.join(relib.SCENES, "corr-pile.yaml")  # 400 steps, fields every 100
+# 400 steps, fields every 100
+SCENE = ir.scene_path("tests", "reliability", "scenes", "corr-pile.yaml")
 FIELDS = ("displacement", "velocity", "damage", "von_mises_stress")
 
 
@@ -47,7 +48,7 @@ class Sampling(unittest.TestCase):
         args = ["run", SCENE, "-o", out, "--overwrite", "--quiet"]
         for s in sets:
             args += ["--set", s]
-        r = relib.run(args, ranks=ranks)
+        r = ir.icepd(args, ranks=ranks)
         self.assertEqual(r.returncode, 0, r.stderr[-2000:])
         return out
 

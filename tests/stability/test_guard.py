@@ -16,14 +16,11 @@ import json
 import math
 import os
 import re
-import subprocess
-import sys
 import unittest
 
-sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", "support"))
-import icepd_run as ir  # noqa: E402
+import icepd_run as ir
 
-import h5py  # noqa: E402
+import h5py
 
 SCENE = ir.scene_path("tests", "stability", "scenes", "block.yaml")
 # 8 x 8 x 8 points with the paper's ice: interior points have the full 122-neighbour family.
@@ -70,8 +67,7 @@ class StableDt(unittest.TestCase):
 
     def test_check_prints_each_limit_governing_term_and_dt(self):
         expected, _ = eq16()
-        cmd = [ir.BIN, "check", SCENE] + sum((["--set", s] for s in PAPER), [])
-        p = subprocess.run(cmd, capture_output=True, text=True, env=ir.MPI_ENV, timeout=120)
+        p = ir.icepd(["check", SCENE] + sum((["--set", s] for s in PAPER), []), timeout=120)
         self.assertEqual(p.returncode, 0, p.stderr)
         limit = re.search(r"dt limits\s+pmb:ice = ([0-9.e+-]+) s", p.stdout)
         self.assertIsNotNone(limit, p.stdout)

@@ -4,13 +4,10 @@ either ran to the end with a bounded energy-balance error and no NaN, or was ref
 
 import json
 import os
-import subprocess
-import sys
 import tempfile
 import unittest
 
-sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", "support"))
-import icepd_run as ir  # noqa: E402
+import icepd_run as ir
 
 TOOL = os.path.join(ir.SOURCE_DIR, "tools", "icepd-stability-matrix")
 
@@ -19,8 +16,7 @@ class Matrix(unittest.TestCase):
     def test_every_case_ran_bounded_or_was_refused_with_reason(self):
         with tempfile.TemporaryDirectory(prefix="icepd-matrix-") as d:
             out = os.path.join(d, "matrix.json")
-            p = subprocess.run(["/usr/bin/python3", TOOL, "--icepd", ir.BIN, "--json", out],
-                               capture_output=True, text=True, env=ir.MPI_ENV, timeout=900)
+            p = ir.tool(TOOL, "--icepd", ir.BIN, "--json", out, timeout=900)
             print(p.stdout[-3000:])
             with open(out) as f:
                 rows = json.load(f)["rows"]

@@ -4,13 +4,11 @@ breaks bonds starts at 0 and never loses the count it gained (bonds do not heal)
 no such column."""
 
 import os
-import sys
 import unittest
 
 import numpy as np
 
-sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", "support"))
-import icepd_run as ir  # noqa: E402
+import icepd_run as ir
 
 BLOCK = os.path.join(ir.SOURCE_DIR, "tests", "stability", "scenes", "block.yaml")
 PLATE = ["--set", "bodies.0.shape.max=[0.08,0.08,0.01]", "--set",

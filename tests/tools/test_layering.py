@@ -7,8 +7,7 @@ import subprocess
 import tempfile
 import unittest
 
-SOURCE_DIR = os.environ.get("ICEPD_SOURCE_DIR") or os.path.abspath(
-    os.path.join(os.path.dirname(__file__), "..", ".."))
+from icepd_run import SOURCE_DIR
 
 
 def check(root):

@@ -11,9 +11,7 @@ import subprocess
 import tempfile
 import unittest
 
-HERE = os.path.dirname(os.path.abspath(__file__))
-SOURCE_DIR = os.environ.get("ICEPD_SOURCE_DIR") or os.path.abspath(os.path.join(HERE, "..", ".."))
-PY = "/usr/bin/python3"
+import icepd_run as ir
 
 SMALL_SCENE = """\
 name: small
@@ -48,9 +46,9 @@ class ScalingTable(unittest.TestCase):
                 write_run(os.path.join(tmp, "weak-np%d" % r), "weak", r, 1000 * r, 10,
                           10 * t, 10 * t)
             out = os.path.join(tmp, "table")
-            subprocess.run([PY, os.path.join(SOURCE_DIR, "tools", "icepd-scaling"), tmp,
-                            "--out", out, "--no-plot"], check=True, capture_output=True,
-                           timeout=120)
+            p = ir.tool(os.path.join(ir.TOOLS, "icepd-scaling"), tmp, "--out", out, "--no-plot",
+                        timeout=120)
+            self.assertEqual(p.returncode, 0, p.stderr)
             with open(out + ".csv") as f:
                 rows = {(r["mode"], int(r["ranks"])): r for r in csv.DictReader(f)}
             expect = {("strong", 1): 1.0, ("strong", 2): 1 / 1.1, ("strong", 4): 0.8,
@@ -67,27 +65,24 @@ class ScalingTable(unittest.TestCase):
 
 class GhostModel(unittest.TestCase):
     def test_offline_ghost_counts_match_the_solver_domain(self):
-        icepd = os.environ.get("ICEPD_BIN")
-        if not icepd:
-            self.skipTest("ICEPD_BIN not set")
+        icepd = ir.BIN
+        if not os.access(icepd, os.X_OK):
+            self.skipTest("no icepd binary (ICEPD_BIN)")
         model = os.path.join(os.path.dirname(icepd), "tests", "benchmarks", "icepd_ghost_model")
         if not os.access(model, os.X_OK):
             self.skipTest("icepd_ghost_model not built (ICEPD_BENCHMARKS=OFF)")
-        mpiexec = os.environ.get("ICEPD_MPIEXEC", "mpirun")
-        env = dict(os.environ, OMPI_ALLOW_RUN_AS_ROOT="1", OMPI_ALLOW_RUN_AS_ROOT_CONFIRM="1")
         tmp = tempfile.mkdtemp(prefix="icepd-ghosts-")
         try:
             scene = os.path.join(tmp, "small.yaml")
             with open(scene, "w") as f:
                 f.write(SMALL_SCENE)
             offline = subprocess.run([model, scene, "2", "3"], check=True, capture_output=True,
-                                     text=True, env=env, timeout=300).stdout
+                                     text=True, env=ir.MPI_ENV, timeout=300).stdout
             rows = {int(r["parts"]): r for r in csv.DictReader(offline.splitlines())}
             for ranks in (2, 3):
-                check = subprocess.run(mpiexec.split() + ["--oversubscribe", "-n", str(ranks),
-                                                          icepd, "check", scene],
-                                       check=True, capture_output=True, text=True, env=env,
-                                       timeout=300).stdout
+                p = ir.icepd(["check", scene], ranks=ranks)
+                self.assertEqual(p.returncode, 0, p.stderr)
+                check = p.stdout
                 m = re.search(r"ghosts (\d+) \(max (\d+) per rank\)", check)
                 self.assertIsNotNone(m, check)
                 total, peak = int(m.group(1)), int(m.group(2))

@@ -23,13 +23,10 @@ import math
 import csv
 import json
 import os
-import subprocess
-import sys
 import tempfile
 import unittest
 
-sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", "support"))
-import icepd_run as ir  # noqa: E402
+import icepd_run as ir
 
 TOOL = os.path.join(ir.SOURCE_DIR, "tools", "icepd-convergence")
 SCENE = ir.scene_path("tests", "stability", "scenes", "oscillator.yaml")
@@ -38,8 +35,7 @@ BAR_SPACINGS = "0.01,0.005,0.0025"
 
 
 def tool(scene, out, *args):
-    p = subprocess.run(["/usr/bin/python3", TOOL, scene, "--out", out, "--icepd", ir.BIN,
-                        *args], capture_output=True, text=True, env=ir.MPI_ENV, timeout=600)
+    p = ir.tool(TOOL, scene, "--out", out, "--icepd", ir.BIN, *args, timeout=600)
     if p.returncode != 0:
         raise AssertionError(p.stdout + p.stderr)
     print(p.stdout)
