@@ -1,23 +1,22 @@
-"""Helpers for the tools tests: synthetic histories and a fake solver honouring the CLI contract
-`icepd run SCENE [-o DIR] [--set key=value]...` (writes DIR/history.h5 and DIR/run.json)."""
+"""Fakes and synthetic data for the tools tests: a base scene and its resolved form, a fake
+solver honouring the CLI contract `icepd run SCENE [-o DIR] [--set key=value]...` (writes
+DIR/history.h5, DIR/scene.json and DIR/run.json) and `icepd scene SCENE`, and synthetic
+histories. Locating, launching and reading: tests/support/icepd_run.py."""
 
+import copy
+import json
 import os
 import stat
-import sys
 import textwrap
 
 import numpy as np
 import h5py
 
-HERE = os.path.dirname(os.path.abspath(__file__))
-SOURCE_DIR = os.environ.get("ICEPD_SOURCE_DIR") or os.path.abspath(os.path.join(HERE, "..", ".."))
-TOOLS = os.path.join(SOURCE_DIR, "tools")
-JOBS = os.path.join(SOURCE_DIR, "jobs")
-PY = "/usr/bin/python3"
-
 BASE_SCENE = """\
 name: ice-cylinder-quick
 lattice: {spacing: 0.01, horizon_factor: 3.015}
+materials:
+  ice: {model: pmb, density: 900, youngs_modulus: 1.2e8}
 bodies:
   - name: ice
     material: ice
@@ -29,6 +28,29 @@ bodies:
 time: {dt: 4.66e-6, end_time: 0.5}
 """
 
+# What `icepd scene` prints for BASE_SCENE (test_analyze checks it against the real solver).
+BASE_SCENE_RESOLVED = json.loads("""{
+  "name": "ice-cylinder-quick", "description": "",
+  "lattice": {"spacing": 0.01, "horizon_factor": 3.015}, "partition": "auto",
+  "materials": {"ice": {"model": "pmb", "density": 900.0, "youngs_modulus": 120000000.0,
+                        "poisson_ratio": 0.25, "influence": "constant",
+                        "failure": {"type": "none"}}},
+  "bodies": [
+    {"name": "ice", "rigid": false, "material": "ice", "initial_velocity": [0.0, 0.0, 0.0],
+     "shape": {"type": "box", "min": [0.0, 0.0, 0.0], "max": [1.0, 1.0, 0.06]}},
+    {"name": "pile", "rigid": true, "representation": "points",
+     "motion": {"velocity": [0.13, 0.0, 0.0], "ramp_time": 0.0},
+     "shape": {"type": "cylinder", "base": [-0.026, 0.5, -0.01], "axis": "z", "radius": 0.025,
+               "length": 0.08}}],
+  "boundaries": [],
+  "contact": {"enabled": true, "stiffness_factor": 5.0, "radius_factor": 0.5,
+              "damping_ratio": 0.0},
+  "time": {"dt": 4.66e-06, "safety_factor": 0.8, "end_time": 0.5,
+           "integrator": "symplectic_euler", "allow_unstable_dt": false},
+  "output": {"history_every": 1, "fields_every": 0,
+             "fields": ["displacement", "velocity", "damage"], "progress_seconds": 5.0},
+  "checkpoint": {"every_steps": 0, "every_minutes": 0.0, "keep": 2}}""")
+
 # Fake solver: force = -(MEAN + AMP sin(2 pi f t)) along x with f = v / (RATIO * h), so the
 # analysis must recover delta/h = RATIO; the velocity comes from the --set override.
 FAKE_SOLVER = textwrap.dedent('''\
@@ -36,9 +58,10 @@ FAKE_SOLVER = textwrap.dedent('''\
     import json, os, re, sys, time
     import numpy as np, h5py
     RATIO, H, MEAN, AMP = 0.175, 0.06, 1400.0, 600.0
+    RESOLVED = json.loads(r'@RESOLVED@')  # BASE_SCENE resolved; the pile's vx from --set
     a = sys.argv[1:]
-    if not a or a[0] != "run":
-        sys.exit("fake icepd: usage: icepd run SCENE [-o DIR] [--set k=v]...")
+    if not a or a[0] not in ("run", "scene"):
+        sys.exit("fake icepd: usage: icepd run|scene SCENE [-o DIR] [--set k=v]...")
     scene, out, sets, i = a[1], "out", [], 2
     while i < len(a):
         if a[i] == "-o": out = a[i + 1]; i += 2
@@ -50,6 +73,10 @@ FAKE_SOLVER = textwrap.dedent('''\
         k, _, val = s.partition("=")
         if k.endswith("motion.velocity"):
             v = float(re.findall(r"[-+0-9.eE]+", val)[0])
+    RESOLVED["bodies"][1]["motion"]["velocity"][0] = v
+    if a[0] == "scene":
+        print(json.dumps(RESOLVED, indent=2))
+        sys.exit(0)
     os.makedirs(out, exist_ok=True)
     f = v / (RATIO * H)
     dt = 2e-4
@@ -61,6 +88,8 @@ FAKE_SOLVER = textwrap.dedent('''\
         h["time"] = t
         h["force/pile"] = np.stack([F, 0 * F, 0 * F], axis=1)
         h.attrs["scene"] = scene_text
+    with open(os.path.join(out, "scene.json"), "w") as g:
+        json.dump(RESOLVED, g, indent=2)
     if os.environ.get("FAKE_ICEPD_SLEEP"):
         time.sleep(float(os.environ["FAKE_ICEPD_SLEEP"]))
     with open(os.path.join(out, "run.json"), "w") as g:
@@ -69,7 +98,7 @@ FAKE_SOLVER = textwrap.dedent('''\
                    "points": 0, "bonds": 0, "wall_time_s": 0.1, "bond_updates_per_s": 0,
                    "sets": sets}, g)
     print("fake icepd: wrote", out, "v =", v)
-''')
+''').replace("@RESOLVED@", json.dumps(BASE_SCENE_RESOLVED))
 FAKE_RATIO, FAKE_H = 0.175, 0.06
 
 
@@ -81,7 +110,9 @@ def write_fake_solver(directory):
     return path
 
 
-def write_history(run_dir, t, force, body="pile", scene_yaml=None, extra=None):
+def write_history(run_dir, t, force, body="pile", scene=None, extra=None):
+    """RUN_DIR/history.h5 with time and force/<body>, and RUN_DIR/scene.json if scene (a
+    resolved scene, e.g. scene_with(...)) is given."""
     os.makedirs(run_dir, exist_ok=True)
     with h5py.File(os.path.join(run_dir, "history.h5"), "w") as h:
         h["time"] = np.asarray(t, float)
@@ -91,29 +122,17 @@ def write_history(run_dir, t, force, body="pile", scene_yaml=None, extra=None):
         h["force/" + body] = F
         for k, v in (extra or {}).items():
             h[k] = v
-    if scene_yaml is not None:
-        with open(os.path.join(run_dir, "scene.yaml"), "w") as f:
-            f.write(scene_yaml)
+    if scene is not None:
+        with open(os.path.join(run_dir, "scene.json"), "w") as f:
+            json.dump(scene, f, indent=2)
 
 
 def scene_with(velocity_x, thickness):
-    return BASE_SCENE.replace("velocity: [0.13, 0, 0]", "velocity: [%r, 0, 0]" % velocity_x) \
-                     .replace("max: [1.0, 1.0, 0.06]", "max: [1.0, 1.0, %r]" % thickness)
-
-
-def tool_env(**extra):
-    env = dict(os.environ)
-    env["PYTHONDONTWRITEBYTECODE"] = "1"
-    env.setdefault("OMPI_ALLOW_RUN_AS_ROOT", "1")
-    env.setdefault("OMPI_ALLOW_RUN_AS_ROOT_CONFIRM", "1")
-    env.setdefault("OMPI_MCA_rmaps_base_oversubscribe", "1")
-    env.update({k: str(v) for k, v in extra.items()})
-    return env
-
-
-def read_text(path):
-    with open(path) as f:
-        return f.read()
+    """BASE_SCENE resolved, with the pile's x velocity and the ice box's thickness replaced."""
+    scene = copy.deepcopy(BASE_SCENE_RESOLVED)
+    scene["bodies"][1]["motion"]["velocity"][0] = float(velocity_x)
+    scene["bodies"][0]["shape"]["max"][2] = float(thickness)
+    return scene
 
 
 # A small scene the real solver can run in seconds (override with ICEPD_REAL_SCENE=path).

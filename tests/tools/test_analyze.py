@@ -10,10 +10,11 @@ import unittest
 import numpy as np
 import h5py
 
+import icepd_run as ir
 import icepd_testlib as lib
 
-sys.path.insert(0, lib.TOOLS)
-from icepd_py import analysis, miniyaml, sceneinfo  # noqa: E402
+sys.path.insert(0, ir.TOOLS)
+from icepd_py import analysis, sceneinfo  # noqa: E402
 
 REQUIRED_KEYS = ["mean_force_N", "peak_force_N", "frequency_Hz", "damage_zone_length_m",
                  "damage_zone_ratio", "cutoff_Hz", "filter", "crushing_phase",
@@ -23,9 +24,7 @@ REQUIRED_KEYS = ["mean_force_N", "peak_force_N", "frequency_Hz", "damage_zone_le
 
 
 def analyze(run_dir, *args):
-    p = subprocess.run([lib.PY, os.path.join(lib.TOOLS, "icepd-analyze"), run_dir] + list(args),
-                       capture_output=True, text=True, env=lib.tool_env(), timeout=600)
-    return p
+    return ir.tool(os.path.join(ir.TOOLS, "icepd-analyze"), run_dir, *args)
 
 
 def is_png(path):
@@ -54,7 +53,7 @@ class AnalyzeSynthetic(unittest.TestCase):
         F = mean + amp * np.sin(2 * np.pi * f0 * t) + 300 * np.sin(2 * np.pi * 1000 * t) \
             + 40 * self.rng.standard_normal(t.size)
         rd = os.path.join(self.dir, "sine")
-        lib.write_history(rd, t, -F, scene_yaml=lib.scene_with(v, h))
+        lib.write_history(rd, t, -F, scene=lib.scene_with(v, h))
         r = self.run_ok(rd)
         for k in REQUIRED_KEYS:
             self.assertIn(k, r)
@@ -94,7 +93,7 @@ class AnalyzeSynthetic(unittest.TestCase):
         t = np.arange(0, T, 1 / fs)
         F = lo + (hi - lo) * ((t * f0) % 1.0)
         rd = os.path.join(self.dir, "saw")
-        lib.write_history(rd, t, -F, scene_yaml=lib.scene_with(0.05, 0.06))
+        lib.write_history(rd, t, -F, scene=lib.scene_with(0.05, 0.06))
         r = self.run_ok(rd, "--no-figures")
         self.assertLess(abs(r["frequency_Hz"] - f0), r["frequency_resolution_Hz"])
         self.assertLess(abs(r["mean_force_N"] - (lo + hi) / 2) / ((lo + hi) / 2), 0.03)
@@ -110,7 +109,7 @@ class AnalyzeSynthetic(unittest.TestCase):
         t.sort()
         F = 2000 + 700 * np.sin(2 * np.pi * f0 * t)
         rd = os.path.join(self.dir, "jitter")
-        lib.write_history(rd, t, -F, scene_yaml=lib.scene_with(0.21, 0.06))
+        lib.write_history(rd, t, -F, scene=lib.scene_with(0.21, 0.06))
         r = self.run_ok(rd, "--no-figures")
         self.assertTrue(r["sampling"]["resampled"])
         self.assertIn("interpolation", r["sampling"]["method"])
@@ -127,6 +126,8 @@ class AnalyzeSynthetic(unittest.TestCase):
         self.assertNotEqual(p.returncode, 0)
         self.assertIn("--velocity", p.stderr)
         self.assertIn("--thickness", p.stderr)
+        self.assertIn(os.path.join(rd, "scene.json") + " not found", p.stderr)
+        self.assertIn("icepd scene", p.stderr)  # how to make it for an older run
         r = self.run_ok(rd, "--component", "y", "--velocity", "0.5", "--thickness", "0.1",
                         "--no-figures")
         self.assertLess(abs(r["frequency_Hz"] - f0), r["frequency_resolution_Hz"])
@@ -138,7 +139,7 @@ class AnalyzeSynthetic(unittest.TestCase):
         t = np.arange(0, 3.0, 1 / fs)
         F = np.where(t < 1.0, 100.0, 1000 + 200 * np.sin(2 * np.pi * 20 * t))
         rd = os.path.join(self.dir, "window")
-        lib.write_history(rd, t, -F, scene_yaml=lib.scene_with(0.13, 0.06))
+        lib.write_history(rd, t, -F, scene=lib.scene_with(0.13, 0.06))
         r = self.run_ok(rd, "--no-figures", "--crushing-start", "1.2")
         self.assertAlmostEqual(r["crushing_phase"][0], 1.2, places=3)
         self.assertIn("--crushing-start", r["crushing_phase_method"])
@@ -148,7 +149,7 @@ class AnalyzeSynthetic(unittest.TestCase):
         t = np.arange(0, 1.0, 1e-3)
         rd = os.path.join(self.dir, "fields")
         lib.write_history(rd, t, -(1000 + 100 * np.sin(2 * np.pi * 30 * t)),
-                          scene_yaml=lib.scene_with(0.13, 0.06))
+                          scene=lib.scene_with(0.13, 0.06))
         x = self.rng.uniform(0, 1, (3000, 3))
         with h5py.File(os.path.join(rd, "fields.h5"), "w") as f:
             for k in range(6):
@@ -176,7 +177,7 @@ class AnalyzeSynthetic(unittest.TestCase):
         t = np.arange(0, 1.0, 1e-3)
         rd = os.path.join(self.dir, "shared")
         lib.write_history(rd, t, -(1000 + 100 * np.sin(2 * np.pi * 30 * t)),
-                          scene_yaml=lib.scene_with(0.13, 0.06))
+                          scene=lib.scene_with(0.13, 0.06))
         x = self.rng.uniform(0, 1, (500, 3))
         body = (x[:, 0] < 0.1).astype(np.int32)
         with h5py.File(os.path.join(rd, "fields.h5"), "w") as f:
@@ -196,7 +197,7 @@ class AnalyzeSynthetic(unittest.TestCase):
     def test_constant_force_is_an_error(self):
         t = np.arange(0, 1.0, 1e-3)
         rd = os.path.join(self.dir, "const")
-        lib.write_history(rd, t, np.zeros_like(t), scene_yaml=lib.scene_with(0.13, 0.06))
+        lib.write_history(rd, t, np.zeros_like(t), scene=lib.scene_with(0.13, 0.06))
         p = analyze(rd, "--crushing-start", "0")
         self.assertNotEqual(p.returncode, 0)
         self.assertIn("constant", p.stderr)
@@ -263,36 +264,34 @@ class FilterAndReaders(unittest.TestCase):
         self.assertLess(abs(fi - f0), abs(fb - f0) + 1e-12)
         self.assertLess(abs(fi - f0), 0.1)
 
-    def test_miniyaml_block_style(self):
-        text = """
-bodies:
-  - name: ice   # the sheet
-    shape:
-      type: box
-      min: [0, 0, -0.01]
-      max:
-        - 1.0
-        - 1.0
-        - 0.05
-  -
-    name: pile
-    rigid: true
-    motion:
-      velocity: [0.21,
-                 0, 0]
-"""
-        info = sceneinfo.from_text(text, "t.yaml")
+    def test_scene_facts_from_the_resolved_scene(self):
+        info = sceneinfo.from_scene(lib.scene_with(0.21, 0.05), "scene.json")
         self.assertIsNone(info.error)
-        self.assertAlmostEqual(info.thickness, 0.06)
+        self.assertAlmostEqual(info.thickness, 0.05)
         self.assertEqual(info.velocity, [0.21, 0.0, 0.0])
         self.assertEqual(info.moving_body, "pile")
-        self.assertEqual(miniyaml.loads("a: {b: [1, 2.5e-3, x], c: 'q: r'}"),
-                         {"a": {"b": [1, 2.5e-3, "x"], "c": "q: r"}})
+        self.assertEqual(info.ice_body, "ice")
+        self.assertEqual(info.spacing, 0.01)
 
     def test_scene_without_needed_keys(self):
-        info = sceneinfo.from_text("bodies:\n  - name: ice\n", "t.yaml")
+        info = sceneinfo.from_scene({"bodies": [{"name": "ice"}]}, "t.json")
         self.assertIn("velocity", info.error)
         self.assertIn("thickness", info.error)
+
+    @unittest.skipUnless(os.access(ir.BIN, os.X_OK), "needs the icepd binary (ICEPD_BIN)")
+    def test_the_fake_resolves_the_base_scene_as_the_solver_does(self):
+        with ir.tempdir() as d:
+            path = os.path.join(d, "base.yaml")
+            with open(path, "w") as f:
+                f.write(lib.BASE_SCENE)
+            p = ir.icepd(["scene", path, "--set", "bodies.1.motion.velocity=[0.5,0,0]"])
+            self.assertEqual(p.returncode, 0, p.stderr)
+            self.assertEqual(json.loads(p.stdout), lib.scene_with(0.5, 0.06))
+            fake = lib.write_fake_solver(d)
+            q = subprocess.run([fake, "scene", path, "--set", "bodies.1.motion.velocity=[0.5,0,0]"],
+                               capture_output=True, text=True, timeout=60)
+            self.assertEqual(q.returncode, 0, q.stderr)
+            self.assertEqual(json.loads(q.stdout), json.loads(p.stdout))
 
 
 if __name__ == "__main__":

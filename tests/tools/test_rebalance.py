@@ -12,10 +12,10 @@ import unittest
 import h5py
 import numpy as np
 
-import icepd_testlib as lib
+import icepd_run as ir
 
-BIN = os.environ.get("ICEPD_BIN", os.path.join(lib.SOURCE_DIR, "build", "icepd"))
-SCENE = os.path.join(lib.SOURCE_DIR, "tests", "reliability", "scenes", "corr-pile.yaml")
+BIN = ir.BIN
+SCENE = ir.scene_path("tests", "reliability", "scenes", "corr-pile.yaml")
 # Steps of the two cases: the long one must still be running, with a progress line out, when
 # the short one ends, whatever the machine's speed (3000 steps took under 2 s on a fast box).
 LONG, SHORT, FIELDS_EVERY = 20000, 60, 5000
@@ -24,50 +24,43 @@ FIXED = ["output.history_every=10", "output.fields_every=%d" % FIELDS_EVERY,
 FIELDS = ("displacement", "velocity", "damage", "von_mises_stress")
 
 
-def launcher():
-    m = os.environ.get("ICEPD_MPIEXEC")
-    if m and shutil.which(m.split()[0]):
-        return m
-    return "mpirun"
-
-
 def fields(run_dir):
     with h5py.File(os.path.join(run_dir, "fields.h5"), "r") as f:
         return {(g, n): f[g][n][()] for g in f if g.startswith("step_") for n in FIELDS}
 
 
-@unittest.skipUnless(os.access(BIN, os.X_OK) and shutil.which(launcher().split()[0]),
+@unittest.skipUnless(os.access(BIN, os.X_OK) and shutil.which(ir.launcher().split()[0]),
                      "needs the icepd binary (ICEPD_BIN) and mpirun")
 class Rebalance(unittest.TestCase):
     def setUp(self):
         self.tmp = tempfile.TemporaryDirectory()
         self.sweep = os.path.join(self.tmp.name, "sweep")
-        cmd = [lib.PY, os.path.join(lib.JOBS, "sweep-generate"), SCENE, "--out", self.sweep,
+        cmd = [ir.PY, os.path.join(ir.JOBS, "sweep-generate"), SCENE, "--out", self.sweep,
                "--param", "time.steps", "--values", str(LONG), str(SHORT)]
         for kv in FIXED:
             k, v = kv.split("=", 1)
             cmd += ["--param", k, "--values", v]
         p = subprocess.run(cmd, capture_output=True, text=True, timeout=60)
         self.assertEqual(p.returncode, 0, p.stderr)
-        self.cases = lib.read_text(os.path.join(self.sweep, "cases.txt")).split()
+        self.cases = ir.read_text(os.path.join(self.sweep, "cases.txt")).split()
         self.assertEqual(len(self.cases), 2)
 
     def tearDown(self):
         self.tmp.cleanup()
 
     def test_long_case_moves_to_both_cores_and_keeps_its_bits(self):
-        env = lib.tool_env(ICEPD_BIN=BIN, ICEPD_MPIEXEC=launcher(), ICEPD_ANALYZE="0")
-        p = subprocess.run([os.path.join(lib.JOBS, "run-local"), self.sweep, "-k", "2",
+        env = ir.environment(ICEPD_BIN=BIN, ICEPD_MPIEXEC=ir.launcher(), ICEPD_ANALYZE="0")
+        p = subprocess.run([os.path.join(ir.JOBS, "run-local"), self.sweep, "-k", "2",
                             "--rebalance", "--no-summary"],
                            capture_output=True, text=True, env=env, timeout=900)
         self.assertEqual(p.returncode, 0, p.stdout + p.stderr)
         long_case = [c for c in self.cases
-                     if "time.steps=%d" % LONG in lib.read_text(
+                     if "time.steps=%d" % LONG in ir.read_text(
                          os.path.join(self.sweep, c, "overrides"))][0]
         out = os.path.join(self.sweep, long_case, "out")
         self.assertIn("stopping it with a checkpoint to continue on 2 ranks", p.stdout)
         self.assertIn("continuing from its latest checkpoint on 2 rank(s)", p.stdout)
-        log = lib.read_text(os.path.join(self.sweep, long_case, "solver.log"))
+        log = ir.read_text(os.path.join(self.sweep, long_case, "solver.log"))
         self.assertIn("stopped by SIGUSR1", log)
         with open(os.path.join(out, "run.json")) as f:
             run = json.load(f)

@@ -2,20 +2,12 @@
 """jobs/run-local with a fake solver (CLI contract only): runs, resumes, summarises."""
 import csv
 import os
-import shutil
 import subprocess
 import tempfile
 import unittest
 
+import icepd_run as ir
 import icepd_testlib as lib
-
-
-def launcher():
-    """The MPI launcher from the test environment when usable, else no launcher."""
-    m = os.environ.get("ICEPD_MPIEXEC")
-    if m and shutil.which(m.split()[0]):
-        return m
-    return "mpirun" if shutil.which("mpirun") else "none"
 
 
 class RunLocal(unittest.TestCase):
@@ -27,18 +19,17 @@ class RunLocal(unittest.TestCase):
             f.write(lib.BASE_SCENE)
         self.fake = lib.write_fake_solver(d)
         self.sweep = os.path.join(d, "sweep")
-        p = subprocess.run([lib.PY, os.path.join(lib.JOBS, "sweep-generate"), self.base,
-                            "--out", self.sweep, "--velocities", "0.05,0.13"],
-                           capture_output=True, text=True, timeout=60)
+        p = ir.tool(os.path.join(ir.JOBS, "sweep-generate"), self.base, "--out", self.sweep,
+                    "--velocities", "0.05,0.13", timeout=60)
         self.assertEqual(p.returncode, 0, p.stderr)
-        self.cases = lib.read_text(os.path.join(self.sweep, "cases.txt")).split()
+        self.cases = ir.read_text(os.path.join(self.sweep, "cases.txt")).split()
 
     def tearDown(self):
         self.tmp.cleanup()
 
     def run_local(self, *args, **env):
-        e = lib.tool_env(ICEPD_BIN=self.fake, ICEPD_MPIEXEC=launcher(), **env)
-        return subprocess.run([os.path.join(lib.JOBS, "run-local"), self.sweep] + list(args),
+        e = ir.environment(ICEPD_BIN=self.fake, ICEPD_MPIEXEC=ir.launcher(), **env)
+        return subprocess.run([os.path.join(ir.JOBS, "run-local"), self.sweep] + list(args),
                               capture_output=True, text=True, env=e, timeout=600)
 
     def test_run_resume_summary(self):
@@ -59,7 +50,7 @@ class RunLocal(unittest.TestCase):
             self.assertLess(abs(ratio - lib.FAKE_RATIO), err + 1e-9, r)
             self.assertAlmostEqual(float(r["mean_force_N"]), 1400, delta=30)
         self.assertEqual(sorted(float(r["velocity_m_s"]) for r in rows), [0.05, 0.13])
-        table = lib.read_text(os.path.join(self.sweep, "table1.md"))
+        table = ir.read_text(os.path.join(self.sweep, "table1.md"))
         self.assertIn("1.3848", table)  # paper value next to the 50 mm/s case
         self.assertIn("4.6342", table)
         for fig in ("delta_over_h_vs_velocity.png", "frequency_vs_velocity.png"):
@@ -82,8 +73,8 @@ class RunLocal(unittest.TestCase):
         with open(broken, "w") as f:
             f.write("#!/bin/sh\necho 'solver exploded' >&2\nexit 7\n")
         os.chmod(broken, 0o755)
-        e = lib.tool_env(ICEPD_BIN=broken, ICEPD_MPIEXEC="none")
-        p = subprocess.run([os.path.join(lib.JOBS, "run-local"), self.sweep],
+        e = ir.environment(ICEPD_BIN=broken, ICEPD_MPIEXEC="none")
+        p = subprocess.run([os.path.join(ir.JOBS, "run-local"), self.sweep],
                            capture_output=True, text=True, env=e, timeout=600)
         self.assertNotEqual(p.returncode, 0)
         self.assertIn("FAILED (exit 7", p.stdout)

@@ -15,6 +15,7 @@ import sys
 import time
 import unittest
 
+import icepd_run as ir
 import icepd_testlib as lib
 
 START_TIMEOUT = 60     # s for munged + slurmctld + slurmd to come up
@@ -42,7 +43,7 @@ class Cluster:
 
     def log(self, name):
         p = os.path.join(self.root, name)
-        return lib.read_text(p)[-3000:] if os.path.exists(p) else "(no %s)" % name
+        return ir.read_text(p)[-3000:] if os.path.exists(p) else "(no %s)" % name
 
     def start(self):
         r = self.root
@@ -86,7 +87,7 @@ class Cluster:
                 "NodeName=localhost NodeAddr=127.0.0.1 CPUs=2 RealMemory=1000 State=UNKNOWN",
                 "PartitionName=debug Nodes=localhost Default=YES MaxTime=INFINITE State=UP",
                 ""]))
-        self.env = lib.tool_env(SLURM_CONF=conf)
+        self.env = ir.environment(SLURM_CONF=conf)
         for k in list(self.env):
             if k.startswith(("SLURM_", "SBATCH_", "SRUN_")) and k != "SLURM_CONF":
                 del self.env[k]
@@ -113,7 +114,7 @@ class Cluster:
             for name, p in self.procs:
                 if p.poll() is not None:
                     raise RuntimeError("%s exited (%s) while waiting for %s:\n%s\n%s" % (
-                        name, p.returncode, what, lib.read_text(
+                        name, p.returncode, what, ir.read_text(
                             os.path.join(self.root, name + ".stdout"))[-2000:], self.log(logname)))
             try:
                 if pred():
@@ -194,11 +195,11 @@ class SlurmSweep(unittest.TestCase):
         with open(base, "w") as f:
             f.write(scene_text)
         sweep = os.path.join(d, "sweep")
-        p = subprocess.run([lib.PY, os.path.join(lib.JOBS, "sweep-generate"), base, "--out",
+        p = subprocess.run([ir.PY, os.path.join(ir.JOBS, "sweep-generate"), base, "--out",
                             sweep, "--velocities", velocities] + list(extra), capture_output=True, text=True,
                            timeout=60)
         self.assertEqual(p.returncode, 0, p.stderr)
-        p = subprocess.run([os.path.join(lib.JOBS, "slurm", "submit-sweep"), sweep, "--ranks",
+        p = subprocess.run([os.path.join(ir.JOBS, "slurm", "submit-sweep"), sweep, "--ranks",
                             "1", "--time", "00:05:00", "--partition", "debug", "--launcher",
                             launcher, "--bin", solver], env=self.cluster.env,
                            capture_output=True, text=True, timeout=60)
@@ -216,9 +217,9 @@ class SlurmSweep(unittest.TestCase):
             self.fail("jobs not finished after %d s: %s\n%s" % (
                 JOB_TIMEOUT, self.squeue_ids([ids["array"], ids["summary"]]),
                 self.cluster.log("slurmctld.log")))
-        logs = "\n".join("== %s\n%s" % (f, lib.read_text(os.path.join(sweep, "slurm", f)))
+        logs = "\n".join("== %s\n%s" % (f, ir.read_text(os.path.join(sweep, "slurm", f)))
                          for f in sorted(os.listdir(os.path.join(sweep, "slurm"))))
-        cases = lib.read_text(os.path.join(sweep, "cases.txt")).split()
+        cases = ir.read_text(os.path.join(sweep, "cases.txt")).split()
         for c in cases:
             self.assertTrue(os.path.isfile(os.path.join(sweep, c, "out", "run.json")),
                             "%s has no run.json\n%s" % (c, logs))
@@ -242,14 +243,14 @@ class SlurmSweep(unittest.TestCase):
     def test_real_solver_sweep(self):
         if os.environ.get("ICEPD_REAL_SOLVER") != "1":
             self.skipTest("set ICEPD_REAL_SOLVER=1 to run the real solver under Slurm")
-        binary = os.environ.get("ICEPD_BIN") or os.path.join(lib.SOURCE_DIR, "build", "icepd")
+        binary = ir.BIN
         if not os.access(binary, os.X_OK):
             self.fail("ICEPD_REAL_SOLVER=1 but %s is not executable" % binary)
         # a short, coarse run: the record may be too short for a frequency, so only the run,
         # its outputs and the summary rows are checked (analysis may report failure)
         sweep, rows = self.sweep_with(
             binary, os.environ.get("ICEPD_SLURM_LAUNCHER", "srun --mpi=pmix"), "real",
-            velocities="0.5,1.0", require_ok=False, scene_text=lib.read_text(
+            velocities="0.5,1.0", require_ok=False, scene_text=ir.read_text(
                 os.environ["ICEPD_REAL_SCENE"]) if os.environ.get("ICEPD_REAL_SCENE")
             else lib.REAL_SCENE)
         for r in rows:

@@ -3,16 +3,15 @@
 import hashlib
 import json
 import os
-import subprocess
 import tempfile
 import unittest
 
+import icepd_run as ir
 import icepd_testlib as lib
 
 
 def gen(*args):
-    return subprocess.run([lib.PY, os.path.join(lib.JOBS, "sweep-generate")] + list(args),
-                          capture_output=True, text=True, env=lib.tool_env(), timeout=60)
+    return ir.tool(os.path.join(ir.JOBS, "sweep-generate"), *args, timeout=60)
 
 
 def sha(path):
@@ -56,7 +55,7 @@ class SweepGenerate(unittest.TestCase):
             self.assertTrue(ov[0].startswith("bodies.1.motion.velocity=["), ov)
             self.assertTrue(ov[1].startswith("lattice.spacing="), ov)
             seen.add(tuple(ov))
-            env = lib.read_text(os.path.join(cdir, "case.env"))
+            env = ir.read_text(os.path.join(cdir, "case.env"))
             self.assertIn("BASE_SCENE_SHA256=" + self.hash0, env)
             self.assertIn("OUTPUT_DIR=out", env)
             # no copy of the scene in the case directory
@@ -64,7 +63,7 @@ class SweepGenerate(unittest.TestCase):
         expected = {("bodies.1.motion.velocity=[%s,0,0]" % v, "lattice.spacing=%s" % dx)
                     for v in ("0.05", "0.13", "0.21") for dx in ("0.01", "0.02")}
         self.assertEqual(seen, expected)
-        meta = json.loads(lib.read_text(os.path.join(self.out, "sweep.json")))
+        meta = json.loads(ir.read_text(os.path.join(self.out, "sweep.json")))
         self.assertEqual(meta["base_scene_sha256"], self.hash0)
         self.assertEqual(meta["cases"], cases)
 

@@ -166,7 +166,7 @@ def analyze(run_dir, opts=None):
     """Return (result dict for analysis.json, arrays dict for the figures)."""
     opts = opts or Options()
     h = history_mod.load(run_dir)
-    scene = sceneinfo.load(run_dir, h.scene_text, h.path)
+    scene = sceneinfo.load(run_dir)
     body, body_reason = _pick_body(h, scene, opts.body)
     F = h.forces[body]
 

@@ -18,7 +18,6 @@ class History:
         self.forces = {}        # body -> (n, 3)
         self.positions = {}     # body -> (n, 3)
         self.series = {}        # optional scalar series
-        self.scene_text = None
 
 
 def load(run_dir):
@@ -65,9 +64,6 @@ def load(run_dir):
                 a = np.asarray(f[key][...], dtype=float).reshape(-1)
                 if a.size == n:
                     h.series[key] = a
-        if "scene" in f.attrs:
-            t = f.attrs["scene"]
-            h.scene_text = t.decode("utf-8", "replace") if isinstance(t, bytes) else str(t)
     if n < 8:
         raise ToolError("%s: dataset 'time' has only %d samples; need at least 8" % (path, n))
     if not np.all(np.isfinite(h.time)):

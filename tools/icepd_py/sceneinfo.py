@@ -1,13 +1,13 @@
 """Extract the few scene facts the analysis needs: pile velocity and ice thickness.
 
-Sources, in order: RUN_DIR/scene.yaml (effective scene written by the solver), the root
-attribute 'scene' of history.h5. Parsed with icepd_py.miniyaml (no YAML library).
+Source: RUN_DIR/scene.json, the resolved scene the solver writes (every default filled in;
+read with the standard library, see icepd_py.solver), or for an input scene file the same
+JSON from `icepd scene` (solver.resolve_scene).
 """
 
 import math
-import os
 
-from . import miniyaml
+from . import ToolError, solver
 
 
 class SceneInfo:
@@ -48,16 +48,12 @@ def _vec3(v):
     return None
 
 
-def from_text(text, source):
+def from_scene(doc, source):
+    """SceneInfo of a resolved scene (a dict); never raises (see .error)."""
     info = SceneInfo()
     info.source = source
-    try:
-        doc = miniyaml.loads(text)
-    except miniyaml.YamlSubsetError as exc:
-        info.error = "could not parse %s: %s" % (source, exc)
-        return info
     if not isinstance(doc, dict):
-        info.error = "%s is not a YAML mapping" % source
+        info.error = "%s is not a JSON object" % source
         return info
     lat = doc.get("lattice")
     if isinstance(lat, dict) and isinstance(lat.get("spacing"), (int, float)):
@@ -89,15 +85,13 @@ def from_text(text, source):
     return info
 
 
-def load(run_dir, scene_text=None, h5path="history.h5"):
-    """SceneInfo for a run directory; never raises for a missing/odd scene (see .error).
-    scene_text: the root attribute 'scene' of history.h5, used when scene.yaml is absent."""
-    path = os.path.join(run_dir, "scene.yaml")
-    if os.path.isfile(path):
-        with open(path, encoding="utf-8", errors="replace") as f:
-            return from_text(f.read(), path)
-    if scene_text:
-        return from_text(scene_text, "attribute 'scene' of %s" % h5path)
-    info = SceneInfo()
-    info.error = "no scene.yaml in %s and no 'scene' attribute in history.h5" % run_dir
-    return info
+def load(run_dir):
+    """SceneInfo for a run directory from its scene.json; never raises for a missing or odd
+    scene (the reason is in .error, so --velocity and --thickness can stand in)."""
+    try:
+        doc = solver.load_run_scene(run_dir)
+    except ToolError as exc:
+        info = SceneInfo()
+        info.error = str(exc)
+        return info
+    return from_scene(doc, solver.run_scene_path(run_dir))

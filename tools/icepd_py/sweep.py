@@ -20,7 +20,7 @@ import re
 import shlex
 import sys
 
-from . import ToolError, main_wrapper, sceneinfo
+from . import ToolError, main_wrapper, sceneinfo, solver
 
 
 def sha256(path):
@@ -40,9 +40,10 @@ def _label_part(key, value):
     return short + v
 
 
-def moving_body_index(scene_path):
-    with open(scene_path, encoding="utf-8", errors="replace") as f:
-        info = sceneinfo.from_text(f.read(), scene_path)
+def moving_body_index(scene_path, icepd):
+    """Index and velocity of the base scene's moving rigid body, from its resolved scene
+    (`icepd scene BASE_SCENE`: the solver's own parser, defaults filled in)."""
+    info = sceneinfo.from_scene(solver.resolve_scene(scene_path, icepd=icepd), scene_path)
     for i, b in enumerate(info.bodies):
         if b["rigid"] and b["name"] == info.moving_body:
             return i, (info.velocity or [0.0, 0.0, 0.0])
@@ -62,7 +63,7 @@ def _num(x):
 def build_params(a):
     params = []  # [(key, [values], label_values)]
     if a.velocities:
-        idx, base_v = moving_body_index(a.base_scene)
+        idx, base_v = moving_body_index(a.base_scene, a.icepd)
         vals, labels = [], []
         for tok in a.velocities.split(","):
             tok = tok.strip()
@@ -151,6 +152,9 @@ def run(argv=None):
     p.add_argument("--velocities", metavar="V1,V2,...",
                    help="shortcut: pile speeds in m/s; sets the x component of the rigid "
                         "body's motion velocity (its y, z are kept from the base scene)")
+    p.add_argument("--icepd", default=solver.default_icepd(), metavar="BIN",
+                   help="solver that resolves the base scene for --velocities "
+                        "(default $ICEPD_BIN or build/icepd)")
     p.add_argument("--force", action="store_true",
                    help="rewrite the case definitions of an existing sweep")
     a = p.parse_args(argv)
