@@ -1,5 +1,6 @@
 # libFuzzer target on the scene parser (ICEPD_FUZZ=ON, clang only). It is built from
-# src/scene/scene.cpp alone so the fuzzer instruments just the parser and links no MPI/PETSc.
+# src/scene/ alone so the fuzzer instruments just the parser (and the resolved-scene JSON) and
+# links no MPI/PETSc.
 if(NOT CMAKE_CXX_COMPILER_ID MATCHES "Clang")
   message(FATAL_ERROR "icepd: ICEPD_FUZZ=ON needs clang (configure with "
                       "-DCMAKE_CXX_COMPILER=clang++ -DCMAKE_C_COMPILER=clang; tools/setup-fuzz)")
@@ -7,9 +8,10 @@ endif()
 set(ICEPD_FUZZ_FLAGS -fsanitize=fuzzer,address,undefined -fno-sanitize-recover=undefined
                      -fno-omit-frame-pointer -g)
 add_executable(icepd_fuzz_scene ${CMAKE_CURRENT_SOURCE_DIR}/fuzz_scene.cpp
-                                ${CMAKE_SOURCE_DIR}/src/scene/scene.cpp)
+                                ${CMAKE_SOURCE_DIR}/src/scene/scene.cpp
+                                ${CMAKE_SOURCE_DIR}/src/scene/scene_json.cpp)
 target_include_directories(icepd_fuzz_scene PRIVATE ${CMAKE_SOURCE_DIR}/include)
-target_link_libraries(icepd_fuzz_scene PRIVATE PkgConfig::YAMLCPP)
+target_link_libraries(icepd_fuzz_scene PRIVATE PkgConfig::YAMLCPP nlohmann_json::nlohmann_json)
 target_compile_options(icepd_fuzz_scene PRIVATE ${ICEPD_FUZZ_FLAGS} ${ICEPD_WARNINGS})
 target_link_options(icepd_fuzz_scene PRIVATE ${ICEPD_FUZZ_FLAGS})
 
