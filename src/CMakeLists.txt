@@ -12,7 +12,8 @@ icepd_layer(core
   SOURCES)
 icepd_layer(scene
   DEPENDS core
-  SOURCES scene/scene.cpp scene/scene_json.cpp)
+  SOURCES scene/scene.cpp scene/yaml_tree.cpp scene/typed_access.cpp scene/validate.cpp
+          scene/scene_json.cpp)
 icepd_layer(domain
   DEPENDS scene core
   SOURCES domain/discretization.cpp domain/partition.cpp domain/domain.cpp

@@ -9,6 +9,9 @@ set(ICEPD_FUZZ_FLAGS -fsanitize=fuzzer,address,undefined -fno-sanitize-recover=u
                      -fno-omit-frame-pointer -g)
 add_executable(icepd_fuzz_scene ${CMAKE_CURRENT_SOURCE_DIR}/fuzz_scene.cpp
                                 ${CMAKE_SOURCE_DIR}/src/scene/scene.cpp
+                                ${CMAKE_SOURCE_DIR}/src/scene/yaml_tree.cpp
+                                ${CMAKE_SOURCE_DIR}/src/scene/typed_access.cpp
+                                ${CMAKE_SOURCE_DIR}/src/scene/validate.cpp
                                 ${CMAKE_SOURCE_DIR}/src/scene/scene_json.cpp)
 target_include_directories(icepd_fuzz_scene PRIVATE ${CMAKE_SOURCE_DIR}/include)
 target_link_libraries(icepd_fuzz_scene PRIVATE PkgConfig::YAMLCPP nlohmann_json::nlohmann_json)
