@@ -9,7 +9,7 @@ include(${CMAKE_CURRENT_SOURCE_DIR}/layering.cmake)
 
 icepd_layer(core
   DEPENDS
-  SOURCES)
+  SOURCES core/collective.cpp)
 icepd_layer(scene
   DEPENDS core
   SOURCES scene/scene.cpp)
