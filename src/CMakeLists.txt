@@ -19,7 +19,8 @@ icepd_layer(domain
           domain/ghost_field.cpp)
 icepd_layer(io
   DEPENDS core
-  SOURCES io/io.cpp)
+  SOURCES io/hdf5.cpp io/history_writer.cpp io/field_writer.cpp io/xdmf.cpp io/json.cpp
+          io/text_file.cpp)
 icepd_layer(models
   DEPENDS domain scene core
   SOURCES models/materials.cpp models/pmb.cpp models/lps.cpp models/correspondence.cpp

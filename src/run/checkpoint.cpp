@@ -18,7 +18,7 @@
 #include "icepd/core/petsc_check.hpp"
 #include "icepd/core/timing.hpp"
 #include "icepd/core/version.hpp"
-#include "icepd/io/io.hpp"
+#include "icepd/io/history_writer.hpp"
 #include "icepd/run/solver.hpp"
 #include "icepd/run/stability.hpp"
 

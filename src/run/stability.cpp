@@ -3,7 +3,8 @@
 #include "icepd/core/petsc_check.hpp"
 #include "icepd/core/rank_values.hpp"
 #include "icepd/domain/ghost_field.hpp"
-#include "icepd/io/io.hpp"
+#include "icepd/io/json.hpp"
+#include "icepd/io/text_file.hpp"
 #include "icepd/models/contact.hpp"
 #include "icepd/run/solver.hpp"
 

@@ -1,7 +1,10 @@
 // Tests of the output module: history.h5, fields.h5 + fields.xdmf, run.json helpers.
 // Files are checked with the plain HDF5 C API (serial driver, rank 0) after the writers closed
 // them, so the tests see what is on disk and not the writer's cache.
-#include "icepd/io/io.hpp"
+#include "icepd/io/field_writer.hpp"
+#include "icepd/io/history_writer.hpp"
+#include "icepd/io/json.hpp"
+#include "icepd/io/text_file.hpp"
 #include "tmpdir.hpp"
 
 #include <gtest/gtest.h>

@@ -49,7 +49,7 @@ class Layering(unittest.TestCase):
 
     def test_sideways_include_fails(self):
         # io and models sit side by side: neither may use the other.
-        self.add_include("include/icepd/io/io.hpp", "icepd/models/forces.hpp")
+        self.add_include("include/icepd/io/hdf5.hpp", "icepd/models/forces.hpp")
         proc = check(self.root)
         self.assertNotEqual(proc.returncode, 0)
         self.assertIn("reaches up or across to 'models'", proc.stdout + proc.stderr)

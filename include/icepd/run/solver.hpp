@@ -6,7 +6,7 @@
 #include "icepd/domain/domain.hpp"
 #include "icepd/domain/ghost_field.hpp"
 #include "icepd/domain/partition.hpp"
-#include "icepd/io/io.hpp"
+#include "icepd/io/json.hpp"
 #include "icepd/models/forces.hpp"
 #include "icepd/scene/scene.hpp"
 

@@ -1,0 +1,54 @@
+// fields.h5: per-point snapshots written collectively (parallel HDF5, hyperslabs of each
+// rank's block in scene-id order), described for ParaView by fields.xdmf.
+#pragma once
+
+#include <mpi.h>
+
+#include <memory>
+#include <string>
+#include <vector>
+
+namespace icepd {
+
+// Name of the group of one snapshot in fields.h5: "step_%08ld" ("step_00001234").
+std::string step_group_name(long step);
+
+// One per-point array of the local block, rows [first_row, first_row + rows) in scene-id order.
+struct FieldBlock {
+  std::string name;             // "displacement", "damage", ...
+  int components = 1;           // 1 or 3
+  const double* data = nullptr; // rows * components values, row-major
+};
+
+// Snapshots of per-point fields. Each rank passes a contiguous block of rows in scene-id order
+// (the solver scatters to that order); writes are collective hyperslabs. Layout:
+//   /position (N,3) reference positions, /body (N,) int32 body index, attribute "bodies"
+//   /step_00001234/{displacement,velocity,damage,...} with attributes step, time
+// The XDMF file (written by rank 0 after each snapshot, atomically) describes a temporal
+// collection of Polyvertex grids that ParaView opens directly.
+class FieldWriter {
+public:
+  // Collective. first_row/rows: this rank's block. Writes position and body once.
+  // (mode "append" checks /position has global_rows rows and rebuilds the XDMF step list from
+  // the file. /body carries "bodies" as an array of strings; the root group carries "bodies"
+  // as one comma-joined string.) The destructor is collective too (it closes the file).
+  FieldWriter(MPI_Comm comm, const std::string& h5_path, const std::string& xdmf_path,
+              long global_rows, long first_row, long rows, const double* reference_positions,
+              const int* body_index, const std::vector<std::string>& body_names,
+              const std::string& mode = "create");
+  ~FieldWriter();
+  FieldWriter(const FieldWriter&) = delete;
+  FieldWriter& operator=(const FieldWriter&) = delete;
+
+  // Collective: every rank passes the same field names in the same order. Writing a step that
+  // is already in the file (restart) replaces it. The file is flushed before it returns.
+  void write_snapshot(long step, double time, const std::vector<FieldBlock>& fields);
+  // Read one field of a snapshot back (collective), for restart and tests.
+  std::vector<double> read_block(long step, const std::string& name, int components);
+
+private:
+  struct Impl;
+  std::unique_ptr<Impl> impl_;
+};
+
+} // namespace icepd
