@@ -27,7 +27,8 @@ icepd_layer(models
           models/contact.cpp)
 icepd_layer(run
   DEPENDS models io domain scene core
-  SOURCES run/solver.cpp run/stability.cpp run/checkpoint.cpp)
+  SOURCES run/solver.cpp run/stability.cpp run/checkpoint_write.cpp run/checkpoint_read.cpp
+          run/checkpoint_schedule.cpp run/checkpoint_scene.cpp)
 icepd_layer(app
   DEPENDS run models io domain scene core
   SOURCES app/app.cpp)

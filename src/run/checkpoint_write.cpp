@@ -1,0 +1,188 @@
+// Checkpoint/restart. A checkpoint is one HDF5 file written collectively over MPI-IO:
+//   attributes on "/": format, format_version, step, time, dt, history_rows, points, bonds,
+//                      scene (effective YAML), scene_hash, version, ranks, complete
+//   /displacement (N,3), /velocity (N,3)   f64, scene-id order
+//   /family_size (N,)                      i32, bonds of point p (scene-id order)
+//   /bond_intact (B,)                      u8, each point's family in family order (families are
+//                                          sorted by neighbour scene id), points in scene-id order
+//   /ledger_trapezoid (N,6)                f64, the energy ledger's last trapezoid node (u, f V)
+//                                          of each prescribed point (0 elsewhere), scene-id order
+//   /ledger, /term:<name> (n,)             f64, the ledger's and the terms' state, identical on
+//                                          every rank (per-rank running sums, rank_values.hpp,
+//                                          and per-point values); attributes in older files
+// Nothing depends on the partition, so any rank count can restart it. The file is written as
+// checkpoint-<step>.h5.tmp, fsynced and renamed, so a kill never leaves a half-written file under
+// the final name. Reading it back: checkpoint_read.cpp.
+#include "checkpoint_internal.hpp"
+
+#include "icepd/core/collective.hpp"
+#include "icepd/core/petsc_check.hpp"
+#include "icepd/core/version.hpp"
+#include "icepd/io/hdf5.hpp"
+#include "icepd/io/text_file.hpp"
+#include "icepd/run/stability.hpp"
+
+#include <chrono>
+#include <cstdint>
+#include <cstdio>
+#include <cstdlib>
+#include <filesystem>
+#include <thread>
+
+namespace icepd {
+
+namespace {
+
+// Collective write of rows [first, first + count) of a new (total, width) dataset.
+void write_rows(const h5::File& f, const std::string& name, hid_t file_type, hid_t mem_type,
+                long total, int width, long first, long count, const void* data) {
+  f.create_row_dataset(name, file_type, total, width).write_rows(mem_type, first, count, data);
+}
+
+// A vector that every rank holds identically (the terms' and the ledger's running sums, which
+// can be one value per point): a 1-D dataset written by rank 0 alone, because attributes are
+// limited to 64 KiB (a 60,000-point plate's per-point state is 480 KB).
+void write_replicated(const h5::File& f, const std::string& name, const std::vector<double>& values,
+                      int rank) {
+  const long n = static_cast<long>(values.size());
+  write_rows(f, name, H5T_IEEE_F64LE, H5T_NATIVE_DOUBLE, n, 1, 0, rank == 0 ? n : 0, values.data());
+}
+
+} // namespace
+
+std::string write_checkpoint(Solver& solver, const std::string& dir, long history_rows, long keep) {
+  namespace fs = std::filesystem;
+  const MPI_Comm comm = CheckpointAccess::comm(solver);
+  const int rank = CheckpointAccess::rank(solver);
+  Domain& d = solver.domain();
+  TS ts = CheckpointAccess::ts(solver);
+  PetscInt step = 0;
+  PetscReal time = 0.0;
+  petsc_check(TSGetStepNumber(ts, &step), "TSGetStepNumber");
+  petsc_check(TSGetTime(ts, &time), "TSGetTime");
+  MPI_Bcast(&history_rows, 1, MPI_LONG, 0, comm);
+
+  char name[64];
+  std::snprintf(name, sizeof name, "checkpoint-%08ld.h5", static_cast<long>(step));
+  const std::string final_path = (fs::path(dir) / name).string();
+  const std::string tmp_path = final_path + ".tmp";
+
+  // Gather everything in natural order before touching the file.
+  const std::vector<double> u = d.natural_block(solver.displacement(), 3);
+  solver.restore_state();
+  const std::vector<double> v = d.natural_block(solver.velocity(), 3);
+  solver.restore_state();
+  const long fam_max = max_family(d);
+  const int words = words_for(fam_max);
+  const int bs = 1 + words;
+  std::vector<double> packed(static_cast<std::size_t>(bs * d.n_owned), 0.0);
+  for (long i = 0; i < d.n_owned; ++i) {
+    const long first = d.bond_offset[i], n = d.bond_offset[i + 1] - first;
+    double* row = &packed[static_cast<std::size_t>(bs * i)];
+    row[0] = static_cast<double>(n);
+    for (int w = 0; w < words; ++w) {
+      std::uint64_t bits = 0;
+      for (int k = 0; k < kBitsPerWord; ++k) {
+        const long b = static_cast<long>(w) * kBitsPerWord + k;
+        if (b < n && d.bond_intact[static_cast<std::size_t>(first + b)]) bits |= 1ULL << k;
+      }
+      row[1 + w] = static_cast<double>(bits);
+    }
+  }
+  const std::vector<double> nat = d.natural_block(packed.data(), bs);
+  EnergyLedger& ledger = solver.energy_ledger();
+  const std::vector<double> ledger_state = ledger.state(); // collective
+  const std::vector<double> trapezoid = ledger.trapezoid_nodes();
+  const std::vector<double> trapezoid_nat = d.natural_block(trapezoid.data(), 6);
+  std::vector<std::int32_t> family(static_cast<std::size_t>(d.natural_rows));
+  std::vector<std::uint8_t> intact;
+  for (long r = 0; r < d.natural_rows; ++r) {
+    const double* row = &nat[static_cast<std::size_t>(bs * r)];
+    const long n = static_cast<long>(row[0]);
+    family[static_cast<std::size_t>(r)] = static_cast<std::int32_t>(n);
+    for (long b = 0; b < n; ++b) {
+      const auto bits = static_cast<std::uint64_t>(row[1 + b / kBitsPerWord]);
+      intact.push_back(static_cast<std::uint8_t>((bits >> (b % kBitsPerWord)) & 1U));
+    }
+  }
+  long my_bonds = static_cast<long>(intact.size()), bond_first = 0, total_bonds = 0;
+  MPI_Exscan(&my_bonds, &bond_first, 1, MPI_LONG, MPI_SUM, comm);
+  if (rank == 0) bond_first = 0;
+  MPI_Allreduce(&my_bonds, &total_bonds, 1, MPI_LONG, MPI_SUM, comm);
+
+  std::string error;
+  if (rank == 0) {
+    std::error_code ec;
+    fs::remove(tmp_path, ec); // a stale temporary from a killed writer
+  }
+  MPI_Barrier(comm);
+  try {
+    h5::File f =
+        h5::File::open_collective(comm, tmp_path, h5::Access::create_truncate, h5::Locking::off);
+    f.write_attribute<std::string>("format", kFormat);
+    f.write_attribute<std::int64_t>("format_version", kFormatVersion);
+    f.write_attribute<std::int64_t>("step", step);
+    f.write_attribute<double>("time", time);
+    f.write_attribute<double>("dt", CheckpointAccess::dt(solver));
+    f.write_attribute<std::int64_t>("history_rows", history_rows);
+    f.write_attribute<std::int64_t>("points", d.n_global);
+    f.write_attribute<std::int64_t>("bonds", total_bonds);
+    f.write_attribute<std::int64_t>("ranks", CheckpointAccess::ranks(solver));
+    f.write_attribute<std::string>("scene", solver.scene().yaml_text);
+    f.write_attribute<std::string>("scene_hash", scene_hash(solver.scene().yaml_text));
+    f.write_attribute<std::string>("version", ICEPD_VERSION);
+    for (const auto& term : CheckpointAccess::terms(solver)) {
+      const std::vector<double> values = term->checkpoint_state(); // collective
+      if (!values.empty()) write_replicated(f, "term:" + term->name(), values, rank);
+    }
+    write_replicated(f, "ledger", ledger_state, rank);
+    write_rows(f, "ledger_trapezoid", H5T_IEEE_F64LE, H5T_NATIVE_DOUBLE, d.n_global, 6,
+               d.natural_first, d.natural_rows, trapezoid_nat.data());
+    write_rows(f, "displacement", H5T_IEEE_F64LE, H5T_NATIVE_DOUBLE, d.n_global, 3, d.natural_first,
+               d.natural_rows, u.data());
+    write_rows(f, "velocity", H5T_IEEE_F64LE, H5T_NATIVE_DOUBLE, d.n_global, 3, d.natural_first,
+               d.natural_rows, v.data());
+    write_rows(f, "family_size", H5T_STD_I32LE, H5T_NATIVE_INT32, d.n_global, 1, d.natural_first,
+               d.natural_rows, family.data());
+    write_rows(f, "bond_intact", H5T_STD_U8LE, H5T_NATIVE_UINT8, total_bonds, 1, bond_first,
+               my_bonds, intact.data());
+    // Written last: a file without it was not finished.
+    f.write_attribute<std::int64_t>("complete", 1);
+    f.close();
+  } catch (const std::exception& e) {
+    error = e.what();
+  }
+  throw_if_any(comm, error);
+
+  if (rank == 0) {
+    try {
+      fsync_file(tmp_path);
+      // Test hook: stall between the finished temporary and the rename (to be killed there).
+      if (const char* s = std::getenv("ICEPD_TEST_CHECKPOINT_STALL_AT");
+          s != nullptr && std::atol(s) == step) {
+        std::fprintf(stderr, "icepd-test: checkpoint stalled before rename at step %ld\n",
+                     static_cast<long>(step));
+        std::fflush(stderr);
+        std::this_thread::sleep_for(std::chrono::seconds(600));
+      }
+      rename_durably(tmp_path, final_path);
+    } catch (const std::exception& e) {
+      error = e.what();
+    }
+    if (error.empty()) {
+      // Keep the newest `keep` checkpoints.
+      std::vector<std::pair<long, fs::path>> all;
+      std::error_code ec;
+      for (fs::directory_iterator it(dir, ec), end; !ec && it != end; it.increment(ec)) {
+        const long s = checkpoint_step_of(it->path().filename().string());
+        if (s >= 0) all.emplace_back(s, it->path());
+      }
+      std::sort(all.begin(), all.end());
+      for (std::size_t k = 0; k + static_cast<std::size_t>(std::max(keep, 1L)) < all.size(); ++k)
+        fs::remove(all[k].second, ec);
+    }
+  }
+  throw_if_any(comm, error);
+  return final_path;
+}
+} // namespace icepd
