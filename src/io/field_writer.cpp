@@ -253,6 +253,22 @@ void FieldWriter::write_snapshot(long step, double time, const std::vector<Field
   throw_if_any(s.comm, error);
 }
 
+void FieldWriter::mark_diagnostic(const std::vector<long>& steps) {
+  Impl& s = *impl_;
+  std::string error;
+  try {
+    for (long step : steps) {
+      const std::string gname = step_group_name(step);
+      if (s.file.exists(gname))
+        s.file.open_group(gname).write_attribute<std::int32_t>("diagnostic", 1);
+    }
+    s.file.flush();
+  } catch (const std::exception& e) {
+    error = e.what();
+  }
+  throw_if_any(s.comm, error);
+}
+
 std::vector<double> FieldWriter::read_block(long step, const std::string& name, int components) {
   Impl& s = *impl_;
   const std::string gname = step_group_name(step);

@@ -926,7 +926,8 @@ RunResult Solver::run(const RunOptions& options) {
         mon.snapshot(mon.guard->last_good_step(), mon.guard->last_good_time());
         diagnostic.push_back(mon.guard->last_good_step());
       }
-      mon.fields.reset(); // closes fields.h5 so the snapshots can be marked
+      mon.fields->mark_diagnostic(diagnostic);
+      mon.fields.reset();
     }
     mon.guard->write_report(dir, diagnostic);
   }

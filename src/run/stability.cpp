@@ -8,7 +8,6 @@
 #include "icepd/models/contact.hpp"
 #include "icepd/run/solver.hpp"
 
-#include <hdf5.h>
 #include <petscsys.h>
 
 #include <algorithm>
@@ -515,28 +514,6 @@ void StabilityGuard::write_report(const std::string& dir,
                                   const std::vector<long>& diagnostic_steps) const {
   namespace fs = std::filesystem;
   if (s_.domain().rank == 0 && !dir.empty()) {
-    const fs::path h5 = fs::path(dir) / "fields.h5";
-    if (fs::exists(h5)) {
-      const hid_t file = H5Fopen(h5.string().c_str(), H5F_ACC_RDWR, H5P_DEFAULT);
-      if (file >= 0) {
-        for (long step : diagnostic_steps) {
-          char name[32];
-          std::snprintf(name, sizeof name, "step_%08ld", step);
-          if (H5Lexists(file, name, H5P_DEFAULT) <= 0) continue;
-          const hid_t group = H5Gopen2(file, name, H5P_DEFAULT);
-          const hid_t space = H5Screate(H5S_SCALAR);
-          const int one = 1;
-          if (H5Aexists(group, "diagnostic") > 0) H5Adelete(group, "diagnostic");
-          const hid_t attr =
-              H5Acreate2(group, "diagnostic", H5T_NATIVE_INT, space, H5P_DEFAULT, H5P_DEFAULT);
-          H5Awrite(attr, H5T_NATIVE_INT, &one);
-          H5Aclose(attr);
-          H5Sclose(space);
-          H5Gclose(group);
-        }
-        H5Fclose(file);
-      }
-    }
     JsonArray steps;
     for (long st : diagnostic_steps) steps.emplace_back(st);
     JsonObject report{

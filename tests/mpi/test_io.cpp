@@ -657,6 +657,42 @@ TEST(IoField, CreateOnExistingThrowsAndAppendContinues) {
                std::runtime_error);
 }
 
+TEST(IoField, MarkDiagnosticSetsTheAttributeOnExistingSnapshots) {
+  SharedTempDir dir;
+  const std::string h5 = dir.file("fields.h5");
+  const long n = 40;
+  const auto [first, rows] = block_of(n, world_rank(), world_size());
+  const Reference ref(first, rows);
+  {
+    FieldWriter w(MPI_COMM_WORLD, h5, dir.file("fields.xdmf"), n, first, rows, ref.position.data(),
+                  ref.body.data(), kBodies);
+    for (long step : {10L, 20L, 30L})
+      w.write_snapshot(step, 0.1 * double(step), LocalFields(step, first, rows).blocks());
+    w.mark_diagnostic({30, 20, 99}); // 99 is not in the file: skipped
+    w.mark_diagnostic({30});         // marking again replaces the attribute
+  }
+  if (world_rank() != 0) return;
+  H5File f(h5);
+  for (const char* g : {"step_00000020", "step_00000030"}) {
+    hid_t group = H5Gopen2(f.id, g, H5P_DEFAULT);
+    ASSERT_GE(group, 0) << g;
+    hid_t a = H5Aopen(group, "diagnostic", H5P_DEFAULT);
+    ASSERT_GE(a, 0) << g;
+    hid_t type = H5Aget_type(a);
+    EXPECT_TRUE(H5Tequal(type, H5T_STD_I32LE) > 0) << g; // as the guard wrote it before
+    int value = 0;
+    H5Aread(a, H5T_NATIVE_INT, &value);
+    EXPECT_EQ(value, 1) << g;
+    H5Tclose(type);
+    H5Aclose(a);
+    H5Gclose(group);
+  }
+  hid_t group = H5Gopen2(f.id, "step_00000010", H5P_DEFAULT);
+  EXPECT_EQ(H5Aexists(group, "diagnostic"), 0);
+  H5Gclose(group);
+  EXPECT_EQ(H5Lexists(f.id, "step_00000099", H5P_DEFAULT), 0);
+}
+
 // The plate-sized write round-trips; its time is printed for information only (speed is
 // measured in benchmarks, not asserted in tests).
 TEST(IoField, SixtyThousandPointsRoundTrip) {

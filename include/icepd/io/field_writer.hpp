@@ -23,7 +23,8 @@ struct FieldBlock {
 // Snapshots of per-point fields. Each rank passes a contiguous block of rows in scene-id order
 // (the solver scatters to that order); writes are collective hyperslabs. Layout:
 //   /position (N,3) reference positions, /body (N,) int32 body index, attribute "bodies"
-//   /step_00001234/{displacement,velocity,damage,...} with attributes step, time
+//   /step_00001234/{displacement,velocity,damage,...} with attributes step, time (and
+//   diagnostic = 1 on snapshots the stability guard took as evidence, mark_diagnostic)
 // The XDMF file (written by rank 0 after each snapshot, atomically) describes a temporal
 // collection of Polyvertex grids that ParaView opens directly.
 class FieldWriter {
@@ -43,6 +44,9 @@ public:
   // Collective: every rank passes the same field names in the same order. Writing a step that
   // is already in the file (restart) replaces it. The file is flushed before it returns.
   void write_snapshot(long step, double time, const std::vector<FieldBlock>& fields);
+  // Collective: set the attribute diagnostic = 1 (int32) on the given steps' groups (steps not
+  // in the file are skipped), e.g. the stability guard's evidence of a failed run.
+  void mark_diagnostic(const std::vector<long>& steps);
   // Read one field of a snapshot back (collective), for restart and tests.
   std::vector<double> read_block(long step, const std::string& name, int components);
 

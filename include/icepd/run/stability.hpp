@@ -127,8 +127,8 @@ public:
   bool has_last_good() const { return good_step_ >= 0; }
   // Copy the last good u, v into the solver's state (for the diagnostic snapshot).
   void restore_last_good();
-  // Collective, after the field file is closed: mark the given snapshots diagnostic=1 in
-  // fields.h5 (rank 0) and write guard.json with the message.
+  // Collective: write guard.json (rank 0) with the message and the diagnostic snapshots'
+  // steps (the field writer marks those snapshots, FieldWriter::mark_diagnostic).
   void write_report(const std::string& dir, const std::vector<long>& diagnostic_steps) const;
 
 private:
