@@ -51,6 +51,9 @@ endif()
 find_package(Eigen3 3.3 NO_MODULE)
 icepd_require(Eigen3_FOUND "Eigen3" "libeigen3-dev")
 
+find_package(nlohmann_json 3 QUIET)
+icepd_require(nlohmann_json_FOUND "nlohmann-json 3 (JSON for Modern C++)" "nlohmann-json3-dev")
+
 set(ICEPD_WARNINGS -Wall -Wextra -Wpedantic -Wshadow -Wconversion -Wno-sign-conversion)
 set(ICEPD_OPT)
 if(ICEPD_NATIVE)
@@ -71,7 +74,8 @@ target_include_directories(icepd_deps INTERFACE ${CMAKE_SOURCE_DIR}/include
                                                 ${CMAKE_BINARY_DIR}/generated)
 target_include_directories(icepd_deps SYSTEM INTERFACE ${METIS_INCLUDE_DIR} ${HDF5_INCLUDE_DIRS})
 target_link_libraries(icepd_deps INTERFACE MPI::MPI_CXX PkgConfig::PETSC PkgConfig::YAMLCPP
-                                           ${METIS_LIBRARY} ${HDF5_C_LIBRARIES} Eigen3::Eigen)
+                                           ${METIS_LIBRARY} ${HDF5_C_LIBRARIES} Eigen3::Eigen
+                                           nlohmann_json::nlohmann_json)
 target_compile_options(icepd_deps INTERFACE $<$<CONFIG:Release>:-O3>)
 
 # src/<folder>/ -> icepd_<folder>, one direction only (src/CMakeLists.txt).

@@ -728,11 +728,14 @@ TEST(IoField, SixtyThousandPointsRoundTrip) {
 TEST(IoJson, EscapesStrings) {
   EXPECT_EQ(to_json("plain"), "\"plain\"");
   EXPECT_EQ(to_json(std::string("q\"b\\s/\n\r\t\b\f")), "\"q\\\"b\\\\s/\\n\\r\\t\\b\\f\"");
-  EXPECT_EQ(to_json(std::string("\x01\x1f\x7f", 3)), "\"\\u0001\\u001f\\u007f\"");
+  // RFC 8259 escapes U+0000..U+001F only: DEL passes through (nlohmann::json).
+  EXPECT_EQ(to_json(std::string("\x01\x1f\x7f", 3)), "\"\\u0001\\u001f\x7f\"");
   EXPECT_EQ(to_json(std::string("nul\0x", 5)), "\"nul\\u0000x\"");
   EXPECT_EQ(to_json("Eis \xc3\xa9t\xc3\xa9 \xe2\x84\x83"),
             "\"Eis \xc3\xa9t\xc3\xa9 \xe2\x84\x83\"");
   EXPECT_EQ(to_json(JsonObject{{"k\"ey", 1}}, 0), "{\"k\\\"ey\":1}");
+  // Bytes that are not UTF-8 become U+FFFD, so the file stays valid JSON.
+  EXPECT_EQ(to_json(std::string("a\xff")), "\"a\xef\xbf\xbd\"");
 }
 
 TEST(IoJson, NestsWithOrderedKeysAndIndent) {
@@ -770,10 +773,10 @@ TEST(IoJson, NonFiniteIsNullAndNumbersRoundTrip) {
   EXPECT_EQ(to_json(std::numeric_limits<double>::quiet_NaN()), "null");
   EXPECT_EQ(to_json(std::numeric_limits<double>::infinity()), "null");
   EXPECT_EQ(to_json(-std::numeric_limits<double>::infinity()), "null");
-  EXPECT_EQ(to_json(JsonArray{1.0, std::nan("")}, 0), "[1,null]");
+  EXPECT_EQ(to_json(JsonArray{1.0, std::nan("")}, 0), "[1.0,null]"); // a double stays one
   EXPECT_EQ(to_json(std::numeric_limits<long>::min()), "-9223372036854775808");
   EXPECT_EQ(to_json(std::numeric_limits<long>::max()), "9223372036854775807");
-  EXPECT_EQ(to_json(0.1), "0.10000000000000001"); // %.17g
+  EXPECT_EQ(to_json(0.1), "0.1"); // the shortest text that reads back to the same double
   for (double d : {0.1, 1.0 / 3.0, -2.0 / 7.0, 1e-300, 4.9406564584124654e-324,
                    std::numeric_limits<double>::max(), -0.0, 123456789.123456789, M_PI, 1e22,
                    6.02214076e23, 9007199254740993.0}) {

@@ -9,7 +9,10 @@
 
 namespace icepd {
 
-// Minimal JSON value for run.json (ordered keys, numbers printed with full precision).
+// JSON values for run.json and guard.json: objects keep their keys in the order given.
+// to_json serialises with nlohmann::json (RFC 8259 escaping; numbers in the shortest form that
+// reads back to the same double, integers exact; NaN and infinities as null; bytes that are not
+// UTF-8 replaced by U+FFFD). indent <= 0: one line without spaces.
 struct JsonValue;
 using JsonObject = std::vector<std::pair<std::string, JsonValue>>;
 using JsonArray = std::vector<JsonValue>;
