@@ -9,7 +9,7 @@ include(${CMAKE_CURRENT_SOURCE_DIR}/layering.cmake)
 
 icepd_layer(core
   DEPENDS
-  SOURCES)
+  SOURCES core/collective.cpp)
 icepd_layer(scene
   DEPENDS core
   SOURCES scene/scene.cpp scene/yaml_tree.cpp scene/typed_access.cpp scene/validate.cpp
@@ -20,14 +20,16 @@ icepd_layer(domain
           domain/ghost_field.cpp)
 icepd_layer(io
   DEPENDS core
-  SOURCES io/io.cpp)
+  SOURCES io/hdf5.cpp io/history_writer.cpp io/field_writer.cpp io/xdmf.cpp io/json.cpp
+          io/text_file.cpp)
 icepd_layer(models
   DEPENDS domain scene core
   SOURCES models/materials.cpp models/pmb.cpp models/lps.cpp models/correspondence.cpp
           models/contact.cpp)
 icepd_layer(run
   DEPENDS models io domain scene core
-  SOURCES run/solver.cpp run/stability.cpp run/checkpoint.cpp)
+  SOURCES run/solver.cpp run/stability.cpp run/checkpoint_write.cpp run/checkpoint_read.cpp
+          run/checkpoint_schedule.cpp run/checkpoint_scene.cpp)
 icepd_layer(app
   DEPENDS run models io domain scene core
   SOURCES app/app.cpp)

@@ -3,7 +3,10 @@
 #include "icepd/core/petsc_check.hpp"
 #include "icepd/core/timing.hpp"
 #include "icepd/core/version.hpp"
-#include "icepd/io/io.hpp"
+#include "icepd/io/field_writer.hpp"
+#include "icepd/io/history_writer.hpp"
+#include "icepd/io/json.hpp"
+#include "icepd/io/text_file.hpp"
 #include "icepd/models/contact.hpp"
 #include "icepd/models/correspondence.hpp"
 #include "icepd/run/checkpoint.hpp"
@@ -926,7 +929,8 @@ RunResult Solver::run(const RunOptions& options) {
         mon.snapshot(mon.guard->last_good_step(), mon.guard->last_good_time());
         diagnostic.push_back(mon.guard->last_good_step());
       }
-      mon.fields.reset(); // closes fields.h5 so the snapshots can be marked
+      mon.fields->mark_diagnostic(diagnostic);
+      mon.fields.reset();
     }
     mon.guard->write_report(dir, diagnostic);
   }

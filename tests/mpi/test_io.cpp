@@ -1,7 +1,10 @@
 // Tests of the output module: history.h5, fields.h5 + fields.xdmf, run.json helpers.
 // Files are checked with the plain HDF5 C API (serial driver, rank 0) after the writers closed
 // them, so the tests see what is on disk and not the writer's cache.
-#include "icepd/io/io.hpp"
+#include "icepd/io/field_writer.hpp"
+#include "icepd/io/history_writer.hpp"
+#include "icepd/io/json.hpp"
+#include "icepd/io/text_file.hpp"
 #include "tmpdir.hpp"
 
 #include <gtest/gtest.h>
@@ -654,6 +657,42 @@ TEST(IoField, CreateOnExistingThrowsAndAppendContinues) {
                std::runtime_error);
 }
 
+TEST(IoField, MarkDiagnosticSetsTheAttributeOnExistingSnapshots) {
+  SharedTempDir dir;
+  const std::string h5 = dir.file("fields.h5");
+  const long n = 40;
+  const auto [first, rows] = block_of(n, world_rank(), world_size());
+  const Reference ref(first, rows);
+  {
+    FieldWriter w(MPI_COMM_WORLD, h5, dir.file("fields.xdmf"), n, first, rows, ref.position.data(),
+                  ref.body.data(), kBodies);
+    for (long step : {10L, 20L, 30L})
+      w.write_snapshot(step, 0.1 * double(step), LocalFields(step, first, rows).blocks());
+    w.mark_diagnostic({30, 20, 99}); // 99 is not in the file: skipped
+    w.mark_diagnostic({30});         // marking again replaces the attribute
+  }
+  if (world_rank() != 0) return;
+  H5File f(h5);
+  for (const char* g : {"step_00000020", "step_00000030"}) {
+    hid_t group = H5Gopen2(f.id, g, H5P_DEFAULT);
+    ASSERT_GE(group, 0) << g;
+    hid_t a = H5Aopen(group, "diagnostic", H5P_DEFAULT);
+    ASSERT_GE(a, 0) << g;
+    hid_t type = H5Aget_type(a);
+    EXPECT_TRUE(H5Tequal(type, H5T_STD_I32LE) > 0) << g; // as the guard wrote it before
+    int value = 0;
+    H5Aread(a, H5T_NATIVE_INT, &value);
+    EXPECT_EQ(value, 1) << g;
+    H5Tclose(type);
+    H5Aclose(a);
+    H5Gclose(group);
+  }
+  hid_t group = H5Gopen2(f.id, "step_00000010", H5P_DEFAULT);
+  EXPECT_EQ(H5Aexists(group, "diagnostic"), 0);
+  H5Gclose(group);
+  EXPECT_EQ(H5Lexists(f.id, "step_00000099", H5P_DEFAULT), 0);
+}
+
 // The plate-sized write round-trips; its time is printed for information only (speed is
 // measured in benchmarks, not asserted in tests).
 TEST(IoField, SixtyThousandPointsRoundTrip) {
@@ -689,11 +728,14 @@ TEST(IoField, SixtyThousandPointsRoundTrip) {
 TEST(IoJson, EscapesStrings) {
   EXPECT_EQ(to_json("plain"), "\"plain\"");
   EXPECT_EQ(to_json(std::string("q\"b\\s/\n\r\t\b\f")), "\"q\\\"b\\\\s/\\n\\r\\t\\b\\f\"");
-  EXPECT_EQ(to_json(std::string("\x01\x1f\x7f", 3)), "\"\\u0001\\u001f\\u007f\"");
+  // RFC 8259 escapes U+0000..U+001F only: DEL passes through (nlohmann::json).
+  EXPECT_EQ(to_json(std::string("\x01\x1f\x7f", 3)), "\"\\u0001\\u001f\x7f\"");
   EXPECT_EQ(to_json(std::string("nul\0x", 5)), "\"nul\\u0000x\"");
   EXPECT_EQ(to_json("Eis \xc3\xa9t\xc3\xa9 \xe2\x84\x83"),
             "\"Eis \xc3\xa9t\xc3\xa9 \xe2\x84\x83\"");
   EXPECT_EQ(to_json(JsonObject{{"k\"ey", 1}}, 0), "{\"k\\\"ey\":1}");
+  // Bytes that are not UTF-8 become U+FFFD, so the file stays valid JSON.
+  EXPECT_EQ(to_json(std::string("a\xff")), "\"a\xef\xbf\xbd\"");
 }
 
 TEST(IoJson, NestsWithOrderedKeysAndIndent) {
@@ -731,10 +773,10 @@ TEST(IoJson, NonFiniteIsNullAndNumbersRoundTrip) {
   EXPECT_EQ(to_json(std::numeric_limits<double>::quiet_NaN()), "null");
   EXPECT_EQ(to_json(std::numeric_limits<double>::infinity()), "null");
   EXPECT_EQ(to_json(-std::numeric_limits<double>::infinity()), "null");
-  EXPECT_EQ(to_json(JsonArray{1.0, std::nan("")}, 0), "[1,null]");
+  EXPECT_EQ(to_json(JsonArray{1.0, std::nan("")}, 0), "[1.0,null]"); // a double stays one
   EXPECT_EQ(to_json(std::numeric_limits<long>::min()), "-9223372036854775808");
   EXPECT_EQ(to_json(std::numeric_limits<long>::max()), "9223372036854775807");
-  EXPECT_EQ(to_json(0.1), "0.10000000000000001"); // %.17g
+  EXPECT_EQ(to_json(0.1), "0.1"); // the shortest text that reads back to the same double
   for (double d : {0.1, 1.0 / 3.0, -2.0 / 7.0, 1e-300, 4.9406564584124654e-324,
                    std::numeric_limits<double>::max(), -0.0, 123456789.123456789, M_PI, 1e22,
                    6.02214076e23, 9007199254740993.0}) {
