@@ -23,6 +23,8 @@ icepd_layer(io
 icepd_layer(models
   DEPENDS domain scene core
   SOURCES models/materials.cpp models/pmb.cpp models/lps.cpp models/correspondence.cpp
+          models/correspondence/laws.cpp models/correspondence/kernels_scalar.cpp
+          models/correspondence/kernels_avx512.cpp models/correspondence/failure.cpp
           models/contact.cpp)
 icepd_layer(run
   DEPENDS models io domain scene core

@@ -1,8 +1,63 @@
-// AVX-512 helpers shared by the vectorised bond kernels (PMB, LPS, correspondence). Only
-// compiled where the target has AVX-512F; the kernels keep a scalar path for other machines.
+// The bond kernels' one switch between their AVX-512 and scalar forms (KernelPath), and the
+// AVX-512 helpers the vector kernels (PMB, LPS, correspondence) share. The vector forms are
+// compiled where the target has AVX-512F/BW/VL (ICEPD_SIMD_AVX512); every kernel keeps its
+// scalar form for other machines and for KernelPath::Scalar.
 #pragma once
-#if defined(__AVX512F__)
+
 #include <cstdint>
+#include <cstdlib>
+#include <string_view>
+
+#if defined(__AVX512F__) && defined(__AVX512BW__) && defined(__AVX512VL__)
+#define ICEPD_SIMD_AVX512 1
+#endif
+
+namespace icepd {
+
+// Which form of its bond kernels a term runs. Auto: the AVX-512 form where the build has it and
+// the term's data allow it (e.g. LPS needs classed lengths); Scalar: the scalar form always.
+enum class KernelPath { Auto, Scalar };
+
+// The process-wide setting, read by PmbTerm, LpsTerm and CorrespondenceTerm when constructed:
+// Auto, or Scalar when the environment has ICEPD_KERNELS=scalar (compare the two forms of one
+// binary with tools/icepd-compare-builds). Tests change it with ScopedKernelPath.
+inline KernelPath& kernel_path_setting() {
+  static KernelPath path = [] {
+    const char* env = std::getenv("ICEPD_KERNELS");
+    return env && std::string_view(env) == "scalar" ? KernelPath::Scalar : KernelPath::Auto;
+  }();
+  return path;
+}
+inline KernelPath kernel_path() {
+  return kernel_path_setting();
+}
+
+// True when a term constructed now may run vector kernels.
+inline bool vector_kernels_allowed() {
+#if defined(ICEPD_SIMD_AVX512)
+  return kernel_path() == KernelPath::Auto;
+#else
+  return false;
+#endif
+}
+
+// Sets the path for the terms constructed during its life (tests: both forms side by side).
+class ScopedKernelPath {
+public:
+  explicit ScopedKernelPath(KernelPath path) : previous_(kernel_path()) {
+    kernel_path_setting() = path;
+  }
+  ~ScopedKernelPath() { kernel_path_setting() = previous_; }
+  ScopedKernelPath(const ScopedKernelPath&) = delete;
+  ScopedKernelPath& operator=(const ScopedKernelPath&) = delete;
+
+private:
+  KernelPath previous_;
+};
+
+} // namespace icepd
+
+#if defined(ICEPD_SIMD_AVX512)
 // GCC 12 flags the deliberately undefined vectors inside its own AVX-512 intrinsics
 // (_mm512_undefined_pd, GCC PR 105593) wherever they are inlined: a false positive. The state
 // at the intrinsics' own lines decides, so it is set around their first inclusion only.

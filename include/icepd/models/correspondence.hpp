@@ -10,6 +10,8 @@
 #pragma once
 
 #include "icepd/domain/ghost_field.hpp"
+#include "icepd/models/correspondence/failure.hpp"
+#include "icepd/models/correspondence/kernels.hpp"
 #include "icepd/models/forces.hpp"
 
 #include <memory>
@@ -59,33 +61,34 @@ public:
   long screened_families() const { return screened_; } // skipped in the last evaluation (rank)
 
 private:
+  corr::BondView bonds() const; // what the passes read of d_'s bonds and this term's weights
   void compute_shape_tensor(std::int32_t i);
   double point_energy(std::int32_t i, const double* u) const;
   void make_unsupported(std::int32_t i);
   void remove_broken_bonds(const double* u);
   template <bool StretchFailure>
   void deformation_pass(const std::int32_t* rows, std::size_t nrows, const double* u);
-  void equivalent_strain_failure();
-  void build_screening_grid();
-  template <StabilizationKind Stab> void stress_pass(double* block);
   template <StabilizationKind Stab>
-  void force_pass(const double* block, const double* u, double* force);
+  void run_force_pass(const double* block, const double* u, double* force);
 
   Domain& d_;
   std::string material_name_;
   std::vector<std::int32_t> rows_;
-  double density_ = 0.0, lambda_ = 0.0, mu_ = 0.0, bulk_ = 0.0, delta_ = 0.0;
+  double density_ = 0.0, bulk_ = 0.0, delta_ = 0.0;
+  corr::Elastic elastic_;      // lambda, mu
   double bond_constant_ = 0.0; // 18 k / (pi delta^4), paper Eq. 19
   StressMeasure stress_ = StressMeasure::Paper;
+  const corr::StressLaw* law_ = nullptr; // the registry's row for stress_, read at construction
   InfluenceKind influence_ = InfluenceKind::Constant;
   FailureKind failure_ = FailureKind::None;
   double critical_stretch_ = 0.0, critical_equivalent_strain_ = 0.0;
   StabilizationKind stab_ = StabilizationKind::None;
   double stab_coefficient_ = 0.0;
-  int block_size_ = 9; // values exchanged per point in pass 2 (A, then stabilisation data)
+  int block_size_ = 9;         // values exchanged per point in pass 2 (corr::Block)
+  bool vector_kernel_ = false; // AVX-512 passes (built with them and KernelPath::Auto)
 
-  // Kernel layout: per local point x, y, z, 0, u_x, u_y, u_z, 0 (64-byte aligned: one cache
-  // line, one 512-bit load per neighbour); x at construction, u at the start of add_forces.
+  // Vector kernels' layout: per local point x, y, z, 0, u_x, u_y, u_z, 0 (64-byte aligned: one
+  // cache line, one 512-bit load per neighbour); x at construction, u at the start of add_forces.
   std::vector<double> xu_storage_;
   double* xu_ = nullptr;
   const double* xu_source_ = nullptr; // the u last copied into xu_
@@ -100,15 +103,11 @@ private:
   // lattice); otherwise per bond (weight_), for irregular clouds. Exactly one is non-empty.
   std::vector<double> weight_class_;
   std::vector<double> weight_;
-  double bond_weight(long b) const {
-    return weight_class_.empty() ? weight_[static_cast<std::size_t>(b)]
-                                 : weight_class_[d_.bond_length_class[static_cast<std::size_t>(b)]];
-  }
   // Per owned point (local index).
   std::vector<double> kinv_;       // 9: K^-1 over intact bonds
   std::vector<double> grad_;       // 9: H = F - I (kept instead of F: no cancellation in E)
   std::vector<double> strain_;     // 6: Green strain
-  std::vector<double> stab_scale_; // Silling 2017: G c / mean(w) of the intact family
+  std::vector<double> stab_scale_; // Littlewood G c; Silling 2017 G c / mean(w) of the family
   std::vector<std::uint8_t> unsupported_, lost_bond_;
   std::vector<double> retention_; // per owned point, in [0, 1]
   double dissipated_ = 0.0;       // J, this rank's running sum (energy balance)
@@ -116,17 +115,12 @@ private:
   std::vector<std::int32_t> lost_rows_;
   std::vector<double> stored_before_; // per lost row: its stored energy before the break
 
-  // Equivalent-strain screening (equivalent_strain_failure): cells of side >= the longest bond
-  // over the local points, so every bond joins the same or adjacent cells; per step an upper
-  // bound of each local point's equivalent strain, its per-cell maximum and that maximum over
-  // the 3x3x3 cells around each cell. Empty cell_of_: screening off (every family tested).
-  std::vector<std::int32_t> cell_of_; // per local point
+  // Equivalent-strain failure only: the screen (families that cannot break are skipped).
+  std::unique_ptr<corr::EquivalentStrainScreen> screen_;
   bool screening_ = true;
   long screened_ = 0;
-  int cells_[3] = {0, 0, 0};
-  std::vector<double> point_bound_, cell_max_, around_max_;
 
-  std::unique_ptr<GhostField> block_field_;  // block_size_ per point: A (+ H, stabilisation data)
+  std::unique_ptr<GhostField> block_field_;  // block_size_ per point: corr::Block
   std::unique_ptr<GhostField> strain_field_; // 6 per point: E (equivalent-strain failure only)
 };
 
