@@ -48,8 +48,13 @@ if(NOT HDF5_IS_PARALLEL)
                       "package 'libhdf5-openmpi-dev'.")
 endif()
 
-find_package(Eigen3 3.3 NO_MODULE)
-icepd_require(Eigen3_FOUND "Eigen3" "libeigen3-dev")
+# Eigen: the tests' independent reference for the correspondence law (Eigen's 3x3 products
+# associate differently from the kernels' hand-written ones and would change results bitwise,
+# so the library itself does not use it).
+if(ICEPD_TESTS)
+  find_package(Eigen3 3.3 NO_MODULE)
+  icepd_require(Eigen3_FOUND "Eigen3" "libeigen3-dev")
+endif()
 
 set(ICEPD_WARNINGS -Wall -Wextra -Wpedantic -Wshadow -Wconversion -Wno-sign-conversion)
 set(ICEPD_OPT)
@@ -71,7 +76,7 @@ target_include_directories(icepd_deps INTERFACE ${CMAKE_SOURCE_DIR}/include
                                                 ${CMAKE_BINARY_DIR}/generated)
 target_include_directories(icepd_deps SYSTEM INTERFACE ${METIS_INCLUDE_DIR} ${HDF5_INCLUDE_DIRS})
 target_link_libraries(icepd_deps INTERFACE MPI::MPI_CXX PkgConfig::PETSC PkgConfig::YAMLCPP
-                                           ${METIS_LIBRARY} ${HDF5_C_LIBRARIES} Eigen3::Eigen)
+                                           ${METIS_LIBRARY} ${HDF5_C_LIBRARIES})
 target_compile_options(icepd_deps INTERFACE $<$<CONFIG:Release>:-O3>)
 
 # src/<folder>/ -> icepd_<folder>, one direction only (src/CMakeLists.txt).

@@ -164,7 +164,7 @@ corr::BondView CorrespondenceTerm::bonds() const {
 double CorrespondenceTerm::point_energy(std::int32_t i, const double* u) const {
   if (unsupported_[i]) return 0.0;
   const std::size_t k = static_cast<std::size_t>(i);
-  const double w = law_->energy_density(&strain_[6 * k], elastic_);
+  const double w = law_->energy_density(&grad_[9 * k], &strain_[6 * k], elastic_);
   double springs = 0.0;
 #if defined(ICEPD_SIMD_AVX512)
   // Silling 2017 with u in the kernel rows: the vector form.

@@ -8,7 +8,7 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdint>
-#if defined(__AVX512F__)
+#if defined(ICEPD_SIMD_AVX512)
 #include <immintrin.h>
 // GCC 12 warns about the deliberately undefined vectors inside its own AVX-512 intrinsics
 // (_mm512_undefined_pd, GCC PR 105593) wherever they are inlined: a false positive.
@@ -155,7 +155,7 @@ double force_pass(const std::int32_t* rows, std::size_t nrows, const long* offse
   return energy;
 }
 
-#if defined(__AVX512F__) && defined(__AVX512BW__) && defined(__AVX512VL__)
+#if defined(ICEPD_SIMD_AVX512)
 // The two passes with 8 bonds per AVX-512 vector, for classed lengths and uniform volume
 // (lattices): y_j as 8 aligned 256-bit loads transposed in registers (PMB's layout, with D_j in
 // the 4th slot), |xi| and w V_n from per-class tables. Every per-bond operation is the scalar
@@ -355,8 +355,7 @@ BondWeights bond_weights(const Domain& d, const std::vector<double>& per_class,
 
 } // namespace
 
-LpsTerm::LpsTerm(const Scene& scene, Domain& domain, std::size_t material,
-                 [[maybe_unused]] bool allow_vector_kernel)
+LpsTerm::LpsTerm(const Scene& scene, Domain& domain, std::size_t material)
     : d_(domain), material_name_(scene.materials[material].name),
       rows_(owned_points_of_material(scene, domain, material)) {
   const Material& mat = scene.materials[material];
@@ -394,8 +393,9 @@ LpsTerm::LpsTerm(const Scene& scene, Domain& domain, std::size_t material,
   } else {
     weight_volume_.assign(static_cast<std::size_t>(d_.n_bonds()), 0.0);
   }
-#if defined(__AVX512F__) && defined(__AVX512BW__) && defined(__AVX512VL__)
-  vector_kernel_ = allow_vector_kernel && !weight_volume_class_.empty() && !d_.length_table.empty();
+#if defined(ICEPD_SIMD_AVX512)
+  vector_kernel_ =
+      vector_kernels_allowed() && !weight_volume_class_.empty() && !d_.length_table.empty();
 #endif
 
   // Weighted volume in the reference configuration over the whole initial family. It is not
@@ -468,7 +468,7 @@ void LpsTerm::add_forces(ForceInput& in) {
                                0.0};
   const BondWeights weight_volume = bond_weights(d_, weight_volume_class_, weight_volume_);
   const auto dilatation = [&]<bool F>() {
-#if defined(__AVX512F__) && defined(__AVX512BW__) && defined(__AVX512VL__)
+#if defined(ICEPD_SIMD_AVX512)
     if (vector_kernel_) {
       dilatation_pass_avx512<F>(rows_.data(), nrows, d_.bond_offset.data(), d_.bond_neighbor.data(),
                                 d_.bond_length_class.data(), d_.length_table.data(),
@@ -500,7 +500,7 @@ void LpsTerm::add_forces(ForceInput& in) {
     in.energy += run.template operator()<true>();
     return;
   }
-#if defined(__AVX512F__) && defined(__AVX512BW__) && defined(__AVX512VL__)
+#if defined(ICEPD_SIMD_AVX512)
   if (vector_kernel_) {
     force_pass_avx512(rows_.data(), nrows, d_.bond_offset.data(), d_.bond_neighbor.data(),
                       d_.bond_length_class.data(), d_.length_table.data(), d_.bond_intact.data(),

@@ -6,7 +6,7 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdint>
-#if defined(__AVX512F__)
+#if defined(ICEPD_SIMD_AVX512)
 #include <immintrin.h>
 // GCC 12 warns about the deliberately undefined vectors inside its own AVX-512 intrinsics
 // (_mm512_undefined_pd, GCC PR 105593) wherever they are inlined: a false positive.
@@ -37,6 +37,7 @@ PmbTerm::PmbTerm(const Scene& scene, Domain& domain, std::size_t material)
   density_ = mat.density;
   failure_ = mat.failure.kind == FailureKind::CriticalStretch;
   critical_stretch_ = mat.failure.critical_stretch;
+  vector_kernel_ = vector_kernels_allowed();
   // 4 per point plus room to start at a 32-byte boundary.
   y_.assign(static_cast<std::size_t>(4 * d_.n_local() + 4), 0.0);
   const auto misalign = reinterpret_cast<std::uintptr_t>(y_.data()) % 32;
@@ -98,7 +99,7 @@ double pmb_pass(const std::int32_t* rows, std::size_t nrows, const long* offset,
   return energy;
 }
 
-#if defined(__AVX512F__) && defined(__AVX512BW__) && defined(__AVX512VL__)
+#if defined(ICEPD_SIMD_AVX512)
 // The same pass, 8 bonds per AVX-512 vector. Lane k of a family always takes bonds
 // offset[i] + k, + 8 + k, ...: the grouping and the final lane reduction depend only on the
 // family (the same on every rank), never on where the family sits in memory, so each point's
@@ -202,24 +203,25 @@ void PmbTerm::add_forces(ForceInput& in) {
   double* y = y4_;
 
   const auto run = [&]<bool F, bool E>() {
-#if defined(__AVX512F__) && defined(__AVX512BW__) && defined(__AVX512VL__)
+#if defined(ICEPD_SIMD_AVX512)
     const auto vec = [&]<bool U, bool C>() {
       return pmb_pass_avx512<F, E, U, C>(
           rows_.data(), rows_.size(), d_.bond_offset.data(), d_.bond_neighbor.data(),
           d_.bond_length_unclassed.data(), d_.bond_length_class.data(), d_.length_table.data(),
           d_.bond_intact.data(), y, d_.volume.data(), c_, critical_stretch_, in.force, dissipated_);
     };
-    const bool classed = d_.bond_lengths_classed();
-    if (uniform_volume_ > 0.0)
-      return classed ? vec.template operator()<true, true>()
-                     : vec.template operator()<true, false>();
-    return classed ? vec.template operator()<false, true>()
-                   : vec.template operator()<false, false>();
-#else
+    if (vector_kernel_) {
+      const bool classed = d_.bond_lengths_classed();
+      if (uniform_volume_ > 0.0)
+        return classed ? vec.template operator()<true, true>()
+                       : vec.template operator()<true, false>();
+      return classed ? vec.template operator()<false, true>()
+                     : vec.template operator()<false, false>();
+    }
+#endif
     return pmb_pass<F, E>(rows_.data(), rows_.size(), d_.bond_offset.data(),
                           d_.bond_neighbor.data(), d_.bond_lengths(), d_.bond_intact.data(), y,
                           d_.volume.data(), c_, critical_stretch_, in.force, dissipated_);
-#endif
   };
   double e = 0.0;
   if (failure_)

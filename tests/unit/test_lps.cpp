@@ -2,6 +2,7 @@
 // equilibrium of interior points under affine deformation (symmetry of the family), the energy
 // density against linear elasticity 1/2 eps:C:eps, the time-step bound against the measured
 // largest eigenvalue of the operator, bond breaking, and the thin-bar wave speed sqrt(E / rho).
+#include "icepd/core/simd.hpp"
 #include "icepd/models/lps.hpp"
 #include "icepd/run/solver.hpp"
 
@@ -339,7 +340,13 @@ TEST(LpsVectorKernel, BitwiseEqualToScalarPasses) {
     const PointCloud cloud = discretize(scene);
     const std::vector<int> owner(static_cast<std::size_t>(cloud.size), 0);
     Domain dv(MPI_COMM_SELF, scene, cloud, owner, {}), ds(MPI_COMM_SELF, scene, cloud, owner, {});
-    LpsTerm vec(scene, dv, 0), scalar(scene, ds, 0, false);
+    LpsTerm vec(scene, dv, 0);
+    const auto scalar_term = [&] {
+      const ScopedKernelPath path(KernelPath::Scalar);
+      return std::make_unique<LpsTerm>(scene, ds, 0);
+    };
+    const std::unique_ptr<LpsTerm> scalar_ptr = scalar_term();
+    LpsTerm& scalar = *scalar_ptr;
     if (!vec.vector_kernel()) GTEST_SKIP() << "no AVX-512 on this CPU: only the scalar passes";
     ASSERT_FALSE(scalar.vector_kernel());
     std::mt19937 rng(7);

@@ -15,9 +15,9 @@ namespace icepd {
 
 class LpsTerm : public ForceTerm {
 public:
-  // allow_vector_kernel = false keeps the scalar passes (tests compare the two bitwise).
-  LpsTerm(const Scene& scene, Domain& domain, std::size_t material,
-          bool allow_vector_kernel = true);
+  // The AVX-512 passes run when built with them, KernelPath::Auto (core/simd.hpp) and the
+  // lengths are classed with one volume; tests compare them with the scalar ones bitwise.
+  LpsTerm(const Scene& scene, Domain& domain, std::size_t material);
   ~LpsTerm() override;
   LpsTerm(const LpsTerm&) = delete;
   LpsTerm& operator=(const LpsTerm&) = delete;
@@ -39,7 +39,8 @@ public:
   // Strain energy density W_i (J/m^3) per owned point (0 for other materials), from the state of
   // the last add_forces.
   void energy_density(std::vector<double>& owned) const;
-  // True when add_forces runs the AVX-512 passes (classed lengths, uniform volume, AVX-512).
+  // True when add_forces runs the AVX-512 passes (classed lengths, uniform volume, AVX-512,
+  // KernelPath::Auto).
   bool vector_kernel() const { return vector_kernel_; }
   double bulk_modulus() const { return k_; }
   double shear_modulus() const { return mu_; }

@@ -19,6 +19,8 @@ public:
   std::vector<double> checkpoint_state() const override;
   void restore_checkpoint_state(const std::vector<double>& values) override;
   double memory_bytes() const override;
+  // True when add_forces runs the AVX-512 pass (built with it, KernelPath::Auto).
+  bool vector_kernel() const { return vector_kernel_; }
 
 private:
   Domain& d_;
@@ -26,6 +28,7 @@ private:
   std::vector<std::int32_t> rows_;
   double c_ = 0.0, density_ = 0.0, critical_stretch_ = 0.0;
   bool failure_ = false;
+  bool vector_kernel_ = false;
   double dissipated_ = 0.0;     // J, energy of the bond sides broken by this rank (energy balance)
   std::vector<double> y_;       // work: current positions x + u, 4 per local point (x, y, z, 0)
   double* y4_ = nullptr;        // y_ from its first 32-byte boundary

@@ -102,8 +102,8 @@ inline void hooke(const double* e, const Elastic& c, double* s) {
   s[1] = s[3] = 2.0 * c.mu * e[5];
 }
 
-// W = 1/2 E:C:E (J/m^3).
-inline double hooke_energy_density(const double* e, const Elastic& c) {
+// W = 1/2 E:C:E (J/m^3); h unused (the StressLaw signature).
+inline double hooke_energy_density(const double* /*h*/, const double* e, const Elastic& c) {
   const double tr = e[0] + e[1] + e[2];
   const double ee =
       e[0] * e[0] + e[1] * e[1] + e[2] * e[2] + 2.0 * (e[3] * e[3] + e[4] * e[4] + e[5] * e[5]);
@@ -119,7 +119,7 @@ struct StressLaw {
   // Cauchy stress of the point for output, its stress scaled by keep (the retention) first.
   void (*cauchy)(const double* h, const double* e, const Elastic& c, double keep, double* sigma);
   // Stored energy density W (J/m^3) before retention.
-  double (*energy_density)(const double* e, const Elastic& c);
+  double (*energy_density)(const double* h, const double* e, const Elastic& c);
 };
 
 // The law of a scene's `stress:` (a row of kStressLaws).
