@@ -19,6 +19,26 @@ if(UNIT_SOURCES)
   target_compile_definitions(icepd_unit PRIVATE ICEPD_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
   add_test(NAME unit COMMAND ${ICEPD_MPIEXEC} -n 1 $<TARGET_FILE:icepd_unit>)
   set_tests_properties(unit PROPERTIES ENVIRONMENT "${ICEPD_TEST_ENV}")
+  # Built for the library's target, so it sees (and calls) the AVX-512 kernels where they exist.
+  set_source_files_properties(unit/test_correspondence_kernels.cpp PROPERTIES
+                              COMPILE_OPTIONS "${ICEPD_OPT}")
+endif()
+
+# The AVX-512 correspondence kernels on a CPU without AVX-512: the kernel test with SIMDe's
+# portable AVX-512 (Debian libsimde-dev; lane for lane the same arithmetic, only slower), built
+# with the correspondence kernel sources themselves, for the build machine (SIMDe fuses
+# multiply-adds only where the target has FMA; the test checks). Left out without SIMDe.
+find_path(ICEPD_SIMDE_INCLUDE simde/x86/avx512.h)
+if(ICEPD_SIMDE_INCLUDE AND ICEPD_NATIVE)
+  set(corr_src ${CMAKE_SOURCE_DIR}/src/models/correspondence)
+  add_executable(icepd_unit_simde unit/test_correspondence_kernels.cpp support/mpi_main.cpp
+                 ${corr_src}/kernels_scalar.cpp ${corr_src}/kernels_avx512.cpp ${corr_src}/laws.cpp)
+  target_compile_definitions(icepd_unit_simde PRIVATE ICEPD_SIMD_EMULATE_AVX512)
+  target_compile_options(icepd_unit_simde PRIVATE ${ICEPD_OPT} -Wno-psabi) # SIMDe's 512-bit types
+  target_include_directories(icepd_unit_simde SYSTEM PRIVATE ${ICEPD_SIMDE_INCLUDE})
+  target_link_libraries(icepd_unit_simde PRIVATE icepd_domain GTest::gtest)
+  add_test(NAME unit_simde COMMAND ${ICEPD_MPIEXEC} -n 1 $<TARGET_FILE:icepd_unit_simde>)
+  set_tests_properties(unit_simde PROPERTIES ENVIRONMENT "${ICEPD_TEST_ENV}")
 endif()
 
 # MPI tests: one GoogleTest binary run on 1, 2 and 3 ranks; tests that compare across rank

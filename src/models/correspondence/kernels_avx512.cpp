@@ -2,7 +2,8 @@
 // kernels_scalar.cpp: 8 bonds per vector, lane k of point i always takes bonds offset[i] + k,
 // + 8 + k, ..., and the lanes are summed by the fixed _mm512_reduce_add_pd tree, so each point's
 // sum depends only on its family (partition-invariant; it differs from the scalar bond-order sum
-// in the last bits). Compiled only where the target has AVX-512F/BW/VL.
+// in the last bits; simd::reduce_add spells that tree out).
+// Compiled where the target has AVX-512F/BW/VL, and through SIMDe for tests on other CPUs.
 #include "icepd/models/correspondence/kernels.hpp"
 
 #if defined(ICEPD_SIMD_AVX512)
@@ -134,7 +135,7 @@ void deformation_rows(Rows rows, const BondView& bonds, const double* xu, const 
       acc[8] = _mm512_mask3_fmadd_pd(w2, v.s2, acc[8], m);
     }
     double n[9];
-    for (int k = 0; k < 9; ++k) n[k] = _mm512_reduce_add_pd(acc[k]);
+    for (int k = 0; k < 9; ++k) n[k] = simd::reduce_add(acc[k]);
     double* h = out.grad + 9 * static_cast<std::size_t>(i);
     mat_mul(n, kinv + 9 * static_cast<std::size_t>(i), h); // zero for unsupported points
     green_from_gradient(h, out.strain + 6 * static_cast<std::size_t>(i));
@@ -189,9 +190,9 @@ void force_rows_none(Rows rows, const BondView& bonds, const double* xu, const d
       f1 = _mm512_mask3_fmadd_pd(w, t1, f1, m);
       f2 = _mm512_mask3_fmadd_pd(w, t2, f2, m);
     }
-    force[3 * i] += _mm512_reduce_add_pd(f0);
-    force[3 * i + 1] += _mm512_reduce_add_pd(f1);
-    force[3 * i + 2] += _mm512_reduce_add_pd(f2);
+    force[3 * i] += simd::reduce_add(f0);
+    force[3 * i + 1] += simd::reduce_add(f1);
+    force[3 * i + 2] += simd::reduce_add(f2);
   }
 }
 
@@ -337,7 +338,7 @@ double spring_energy_avx512_silling(std::int32_t i, const BondView& bonds, const
                             load_per_bond(bonds.length, b, m, one));
     acc = _mm512_mask3_fmadd_pd(c, zz, acc, m);
   }
-  return 0.5 * scale * _mm512_reduce_add_pd(acc);
+  return 0.5 * scale * simd::reduce_add(acc);
 }
 
 } // namespace icepd::corr
