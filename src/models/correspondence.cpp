@@ -336,24 +336,9 @@ void CorrespondenceTerm::add_forces(ForceInput& in) {
   const corr::PointState state{grad_.data(),        strain_.data(),    kinv_.data(),
                                unsupported_.data(), retention_.data(), stab_scale_.data()};
   const corr::Rows rows{rows_.data(), rows_.size()};
-  switch (stab_) {
-  case StabilizationKind::None:
-    corr::stress_pass<StabilizationKind::None>(rows, state, *law_, elastic_, stab_coefficient_,
-                                               block);
-    break;
-  case StabilizationKind::Littlewood:
-    corr::stress_pass<StabilizationKind::Littlewood>(rows, state, *law_, elastic_,
-                                                     stab_coefficient_, block);
-    break;
-  case StabilizationKind::Silling2017:
-    corr::stress_pass<StabilizationKind::Silling2017>(rows, state, *law_, elastic_,
-                                                      stab_coefficient_, block);
-    break;
-  case StabilizationKind::Wan2019:
-    corr::stress_pass<StabilizationKind::Wan2019>(rows, state, *law_, elastic_, stab_coefficient_,
-                                                  block);
-    break;
-  }
+  corr::with_stabilization(stab_, [&]<StabilizationKind S>() {
+    corr::stress_pass<S>(rows, state, *law_, elastic_, stab_coefficient_, block);
+  });
   block_field_->begin_exchange();
   double energy = 0.0;
   if (in.want_energy) // retention x (W V + stabilisation springs) per point (overlaps the exchange)
@@ -362,20 +347,8 @@ void CorrespondenceTerm::add_forces(ForceInput& in) {
 
   // Pass 2: force on the owned rows from A (and stabilisation data) of both bond ends.
   const double* all = block_field_->data();
-  switch (stab_) {
-  case StabilizationKind::None:
-    run_force_pass<StabilizationKind::None>(all, in.u, in.force);
-    break;
-  case StabilizationKind::Littlewood:
-    run_force_pass<StabilizationKind::Littlewood>(all, in.u, in.force);
-    break;
-  case StabilizationKind::Silling2017:
-    run_force_pass<StabilizationKind::Silling2017>(all, in.u, in.force);
-    break;
-  case StabilizationKind::Wan2019:
-    run_force_pass<StabilizationKind::Wan2019>(all, in.u, in.force);
-    break;
-  }
+  corr::with_stabilization(stab_,
+                           [&]<StabilizationKind S>() { run_force_pass<S>(all, in.u, in.force); });
   in.energy += energy;
 }
 

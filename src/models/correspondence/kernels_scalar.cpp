@@ -7,17 +7,9 @@
 namespace icepd::corr {
 
 int block_size(StabilizationKind kind) {
-  switch (kind) {
-  case StabilizationKind::None:
-    return Block<StabilizationKind::None>::size;
-  case StabilizationKind::Littlewood:
-    return Block<StabilizationKind::Littlewood>::size;
-  case StabilizationKind::Silling2017:
-    return Block<StabilizationKind::Silling2017>::size;
-  case StabilizationKind::Wan2019:
-    return Block<StabilizationKind::Wan2019>::size;
-  }
-  return Block<StabilizationKind::None>::size;
+  int size = 0;
+  with_stabilization(kind, [&]<StabilizationKind S>() { size = Block<S>::size; });
+  return size;
 }
 
 ShapeTensor shape_tensor(std::int32_t i, const BondView& bonds, const double* x,

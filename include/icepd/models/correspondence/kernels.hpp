@@ -91,6 +91,20 @@ template <> struct Block<StabilizationKind::Silling2017> {
 };
 int block_size(StabilizationKind kind);
 
+// f.template operator()<S>() for the stabilisation `kind`: the one runtime dispatch of a pass.
+template <class F> void with_stabilization(StabilizationKind kind, F&& f) {
+  switch (kind) {
+  case StabilizationKind::None:
+    return f.template operator()<StabilizationKind::None>();
+  case StabilizationKind::Littlewood:
+    return f.template operator()<StabilizationKind::Littlewood>();
+  case StabilizationKind::Silling2017:
+    return f.template operator()<StabilizationKind::Silling2017>();
+  case StabilizationKind::Wan2019:
+    return f.template operator()<StabilizationKind::Wan2019>();
+  }
+}
+
 // Per owned point, what stress_pass reads besides H and E.
 struct PointState {
   const double* grad = nullptr;              // 9: H
