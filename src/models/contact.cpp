@@ -391,4 +391,14 @@ std::string RigidMotionLimit::describe() const {
   return o.str();
 }
 
+std::vector<HistoryColumn> ContactTerm::history_columns() const {
+  return {{"contact_energy", HistoryColumn::Kind::StoredEnergy},
+          {"rigid_body_work", HistoryColumn::Kind::Energy}};
+}
+
+void ContactTerm::history_values(std::vector<double>& values) const {
+  values.push_back(contact_energy());
+  values.push_back(external_work());
+}
+
 } // namespace icepd

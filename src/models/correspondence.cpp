@@ -1221,4 +1221,21 @@ long CorrespondenceTerm::unsupported_points() const {
   return global;
 }
 
+std::vector<HistoryColumn> CorrespondenceTerm::history_columns() const {
+  return {{"unsupported_points", HistoryColumn::Kind::Count}};
+}
+
+void CorrespondenceTerm::history_values(std::vector<double>& values) const {
+  values.push_back(static_cast<double>(unsupported_points()));
+}
+
+std::string CorrespondenceTerm::unlimited_dt_reason() const {
+  long points_local = static_cast<long>(rows_.size()), points = 0;
+  MPI_Allreduce(&points_local, &points, 1, MPI_LONG, MPI_SUM, d_.comm);
+  if (points == 0 || unsupported_points() != points) return "";
+  return "every one of the " + std::to_string(points) + " points of '" + name() +
+         "' is unsupported (singular shape tensor K: its family is flat, e.g. a plate one layer "
+         "thick), so that term sets no stable limit and no other term does";
+}
+
 } // namespace icepd

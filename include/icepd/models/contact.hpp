@@ -50,6 +50,9 @@ public:
   // Work done by the rigid bodies on the deformable points since the start (J):
   // integral of -F_body . v_body dt, trapezoid over the evaluation times. Collective.
   double external_work() const;
+  // History columns contact_energy (stored) and rigid_body_work (= external_work()).
+  std::vector<HistoryColumn> history_columns() const override;
+  void history_values(std::vector<double>& values) const override;
 
   double shell_radius() const { return r_sh_; }
   // c_sh for deformable body b (N/m^6); 0 for rigid bodies.

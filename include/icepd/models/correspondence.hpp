@@ -44,6 +44,10 @@ public:
   // A = 0). Collective.
   long unsupported_points() const;
   static constexpr double unsupported_rcond = 1e-6;
+  // History column unsupported_points (a count); the dt error when every point is unsupported.
+  std::vector<HistoryColumn> history_columns() const override;
+  void history_values(std::vector<double>& values) const override;
+  std::string unlimited_dt_reason() const override;
 
   // State of the last force evaluation for owned point i (local index), for tests/output.
   void deformation_gradient(long i, double F[9]) const; // row-major

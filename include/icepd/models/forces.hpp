@@ -21,6 +21,17 @@ struct ForceInput {
   double energy = 0.0;       // J, owned points only (reduced by the caller)
 };
 
+// A scalar column a term adds to history.h5 (ForceTerm::history_columns).
+struct HistoryColumn {
+  enum class Kind {
+    StoredEnergy, // energy the state holds (J): part of E in the energy balance
+    Energy,       // another energy (J), e.g. work done through the term
+    Count,        // anything else, e.g. a number of points
+  };
+  std::string name;
+  Kind kind = Kind::Count;
+};
+
 class ForceTerm {
 public:
   virtual ~ForceTerm() = default;
@@ -52,6 +63,16 @@ public:
   // Per-point output fields this term can provide (e.g. "von_mises_stress"), owned points.
   virtual bool provides_field(const std::string& /*name*/) const { return false; }
   virtual void point_field(const std::string& /*name*/, std::vector<double>& /*owned*/) const {}
+  // History columns this term adds. Energy kinds stand before the energy-balance columns, counts
+  // after them; columns of one name from several terms are one column (their values added).
+  virtual std::vector<HistoryColumn> history_columns() const { return {}; }
+  // Append their values, in history_columns() order, after an evaluation with want_energy.
+  // Collective: the values are reduced over ranks.
+  virtual void history_values(std::vector<double>& /*values*/) const {}
+  // Why stable_dt() is +inf although the term has points (e.g. none of them is supported), for
+  // the error of an automatic dt that no term limits; "" when there is nothing to say.
+  // Collective.
+  virtual std::string unlimited_dt_reason() const { return ""; }
 };
 
 // Points of the domain that belong to bodies made of material `m` (owned, local indices).
