@@ -16,7 +16,7 @@ icepd_layer(scene
 icepd_layer(domain
   DEPENDS scene core
   SOURCES domain/discretization.cpp domain/partition.cpp domain/domain.cpp
-          domain/ghost_field.cpp)
+          domain/ghost_field.cpp domain/boundaries.cpp)
 icepd_layer(io
   DEPENDS core
   SOURCES io/io.cpp)

@@ -113,64 +113,13 @@ Solver::Solver(MPI_Comm comm, const Scene& scene) : comm_(comm), scene_(scene) {
 
   // Prescribed velocities: rigid bodies, then boundary regions in scene order (later wins).
   const long n = domain_->n_owned;
-  prescribed_of_.assign(static_cast<std::size_t>(n), -1);
+  PrescribedMotion motion = select_prescribed(scene_, cloud_, *domain_);
+  prescribed_of_ = std::move(motion.of_point);
+  prescribed_ = std::move(motion.groups);
   density_.assign(static_cast<std::size_t>(n), 0.0);
-  std::vector<int> body_prescribed(scene_.bodies.size(), -1);
-  for (std::size_t b = 0; b < scene_.bodies.size(); ++b)
-    if (scene_.bodies[b].rigid) {
-      body_prescribed[b] = static_cast<int>(prescribed_.size());
-      prescribed_.push_back({scene_.bodies[b].motion.velocity, scene_.bodies[b].motion.ramp_time});
-    }
   for (long i = 0; i < n; ++i) {
     const Body& b = scene_.bodies[domain_->body[i]];
-    prescribed_of_[i] = body_prescribed[domain_->body[i]];
     if (!b.rigid) density_[i] = scene_.material_of(b).density;
-  }
-  // Body bounding boxes for edge regions.
-  std::vector<std::array<double, 6>> box(scene_.bodies.size());
-  for (std::size_t b = 0; b < scene_.bodies.size(); ++b) {
-    auto& bb = box[b];
-    for (int a = 0; a < 3; ++a) {
-      bb[2 * a] = std::numeric_limits<double>::infinity();
-      bb[2 * a + 1] = -std::numeric_limits<double>::infinity();
-    }
-    for (long p = cloud_.body_first[b]; p < cloud_.body_first[b + 1]; ++p)
-      for (int a = 0; a < 3; ++a) {
-        bb[2 * a] = std::min(bb[2 * a], cloud_.position[3 * p + a]);
-        bb[2 * a + 1] = std::max(bb[2 * a + 1], cloud_.position[3 * p + a]);
-      }
-  }
-  const double dx = scene_.spacing, tol = 1e-9 * dx;
-  for (const Boundary& bc : scene_.boundaries) {
-    int body_index = -1;
-    for (std::size_t b = 0; b < scene_.bodies.size(); ++b)
-      if (scene_.bodies[b].name == bc.body) body_index = static_cast<int>(b);
-    const int index = static_cast<int>(prescribed_.size());
-    prescribed_.push_back({bc.kind == BoundaryKind::Fixed ? Vec3{0, 0, 0} : bc.velocity, 0.0});
-    for (long i = 0; i < n; ++i) {
-      if (domain_->body[i] != body_index) continue;
-      const double* xi = &domain_->x[3 * i];
-      bool inside = false;
-      switch (bc.region.kind) {
-      case RegionKind::All:
-        inside = true;
-        break;
-      case RegionKind::Box:
-        inside = true;
-        for (int a = 0; a < 3; ++a)
-          inside = inside && xi[a] >= bc.region.min[a] - tol && xi[a] <= bc.region.max[a] + tol;
-        break;
-      case RegionKind::Edges:
-        for (int side : bc.region.sides) {
-          const int a = side / 2;
-          const double depth =
-              side % 2 == 0 ? xi[a] - box[body_index][2 * a] : box[body_index][2 * a + 1] - xi[a];
-          inside = inside || depth < (bc.region.layers - 0.5) * dx;
-        }
-        break;
-      }
-      if (inside) prescribed_of_[i] = index;
-    }
   }
   force_.assign(static_cast<std::size_t>(3 * n), 0.0);
   build_terms();

@@ -2,6 +2,7 @@
 // (the Plan), steps it with TSBASICSYMPLECTIC, samples the history and writes the outputs.
 #pragma once
 
+#include "icepd/domain/boundaries.hpp"
 #include "icepd/domain/discretization.hpp"
 #include "icepd/domain/domain.hpp"
 #include "icepd/domain/ghost_field.hpp"
@@ -36,13 +37,6 @@ struct RunResult {
   bool interrupted = false; // stopped by SIGTERM/SIGUSR1 after writing `checkpoint`
   int stop_signal = 0;
   std::string checkpoint;
-};
-
-// A prescribed velocity (fixed points, velocity BCs and rigid bodies): v(t) ramps linearly
-// from 0 to velocity over ramp_time, or is velocity from the start.
-struct Prescribed {
-  Vec3 velocity{};
-  double ramp_time = 0.0;
 };
 
 // Wall time per step measured by advancing real steps (Solver::measure_steps).
