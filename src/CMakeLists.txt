@@ -26,7 +26,7 @@ icepd_layer(models
           models/contact.cpp)
 icepd_layer(run
   DEPENDS models io domain scene core
-  SOURCES run/solver.cpp run/stability.cpp run/checkpoint.cpp)
+  SOURCES run/solver.cpp run/energy_ledger.cpp run/stability.cpp run/checkpoint.cpp)
 icepd_layer(app
   DEPENDS run models io domain scene core
   SOURCES app/app.cpp)
