@@ -26,7 +26,10 @@ icepd_layer(models
           models/contact.cpp)
 icepd_layer(run
   DEPENDS models io domain scene core
-  SOURCES run/solver.cpp run/energy_ledger.cpp run/stability.cpp run/checkpoint.cpp)
+  SOURCES run/run_state.cpp run/plan.cpp run/energy_ledger.cpp run/evaluation.cpp
+          run/deferred_sample.cpp run/stepper.cpp run/stability.cpp run/checkpoint.cpp
+          run/history.cpp run/monitor.cpp run/output_dir.cpp run/solver.cpp run/run.cpp
+          run/report.cpp)
 icepd_layer(app
   DEPENDS run models io domain scene core
   SOURCES app/app.cpp)

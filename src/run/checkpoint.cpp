@@ -19,8 +19,6 @@
 #include "icepd/core/timing.hpp"
 #include "icepd/core/version.hpp"
 #include "icepd/io/io.hpp"
-#include "icepd/run/solver.hpp"
-#include "icepd/run/stability.hpp"
 
 #include <hdf5.h>
 #include <yaml-cpp/yaml.h>
@@ -42,17 +40,6 @@
 #include <unistd.h>
 
 namespace icepd {
-
-// Friend of Solver: the checkpoint code reads and replaces the solver's private state.
-struct CheckpointAccess {
-  static TS ts(Solver& s) { return s.ts_; }
-  static Vec state(Solver& s) { return s.X_; }
-  static double dt(const Solver& s) { return s.dt_; }
-  static MPI_Comm comm(const Solver& s) { return s.comm_; }
-  static int rank(const Solver& s) { return s.rank_; }
-  static int ranks(const Solver& s) { return s.ranks_; }
-  static std::vector<std::unique_ptr<ForceTerm>>& terms(Solver& s) { return s.terms_; }
-};
 
 namespace {
 
@@ -449,12 +436,13 @@ std::string scene_difference(const std::string& written_scene_yaml, const Scene&
   return "";
 }
 
-std::string write_checkpoint(Solver& solver, const std::string& dir, long history_rows, long keep) {
+std::string write_checkpoint(const CheckpointTarget& run, const std::string& dir, long history_rows,
+                             long keep) {
   namespace fs = std::filesystem;
-  const MPI_Comm comm = CheckpointAccess::comm(solver);
-  const int rank = CheckpointAccess::rank(solver);
-  Domain& d = solver.domain();
-  TS ts = CheckpointAccess::ts(solver);
+  const MPI_Comm comm = run.state.domain().comm;
+  const int rank = run.state.domain().rank;
+  Domain& d = run.state.domain();
+  TS ts = run.ts;
   PetscInt step = 0;
   PetscReal time = 0.0;
   petsc_check(TSGetStepNumber(ts, &step), "TSGetStepNumber");
@@ -467,10 +455,10 @@ std::string write_checkpoint(Solver& solver, const std::string& dir, long histor
   const std::string tmp_path = final_path + ".tmp";
 
   // Gather everything in natural order before touching the file.
-  const std::vector<double> u = d.natural_block(solver.displacement(), 3);
-  solver.restore_state();
-  const std::vector<double> v = d.natural_block(solver.velocity(), 3);
-  solver.restore_state();
+  const std::vector<double> u = d.natural_block(run.state.displacement(), 3);
+  run.state.restore();
+  const std::vector<double> v = d.natural_block(run.state.velocity(), 3);
+  run.state.restore();
   const long fam_max = max_family(d);
   const int words = words_for(fam_max);
   const int bs = 1 + words;
@@ -489,7 +477,7 @@ std::string write_checkpoint(Solver& solver, const std::string& dir, long histor
     }
   }
   const std::vector<double> nat = d.natural_block(packed.data(), bs);
-  EnergyLedger& ledger = solver.energy_ledger();
+  EnergyLedger& ledger = run.ledger;
   const std::vector<double> ledger_state = ledger.state(); // collective
   const std::vector<double> trapezoid = ledger.trapezoid_nodes();
   const std::vector<double> trapezoid_nat = d.natural_block(trapezoid.data(), 6);
@@ -527,15 +515,15 @@ std::string write_checkpoint(Solver& solver, const std::string& dir, long histor
     f.attr<std::int64_t>("format_version", H5T_STD_I64LE, H5T_NATIVE_INT64, kFormatVersion);
     f.attr<std::int64_t>("step", H5T_STD_I64LE, H5T_NATIVE_INT64, step);
     f.attr<double>("time", H5T_IEEE_F64LE, H5T_NATIVE_DOUBLE, time);
-    f.attr<double>("dt", H5T_IEEE_F64LE, H5T_NATIVE_DOUBLE, CheckpointAccess::dt(solver));
+    f.attr<double>("dt", H5T_IEEE_F64LE, H5T_NATIVE_DOUBLE, run.dt);
     f.attr<std::int64_t>("history_rows", H5T_STD_I64LE, H5T_NATIVE_INT64, history_rows);
     f.attr<std::int64_t>("points", H5T_STD_I64LE, H5T_NATIVE_INT64, d.n_global);
     f.attr<std::int64_t>("bonds", H5T_STD_I64LE, H5T_NATIVE_INT64, total_bonds);
-    f.attr<std::int64_t>("ranks", H5T_STD_I64LE, H5T_NATIVE_INT64, CheckpointAccess::ranks(solver));
-    f.attr_string("scene", solver.scene().yaml_text);
-    f.attr_string("scene_hash", scene_hash(solver.scene().yaml_text));
+    f.attr<std::int64_t>("ranks", H5T_STD_I64LE, H5T_NATIVE_INT64, run.state.domain().ranks);
+    f.attr_string("scene", run.state.scene().yaml_text);
+    f.attr_string("scene_hash", scene_hash(run.state.scene().yaml_text));
     f.attr_string("version", ICEPD_VERSION);
-    for (const auto& term : CheckpointAccess::terms(solver)) {
+    for (const auto& term : run.terms) {
       const std::vector<double> values = term->checkpoint_state(); // collective
       if (!values.empty()) f.write_replicated(("term:" + term->name()).c_str(), values, rank);
     }
@@ -597,15 +585,15 @@ std::string write_checkpoint(Solver& solver, const std::string& dir, long histor
   return final_path;
 }
 
-CheckpointInfo load_checkpoint(Solver& solver, const std::string& path) {
-  const MPI_Comm comm = CheckpointAccess::comm(solver);
-  Domain& d = solver.domain();
+CheckpointInfo load_checkpoint(const CheckpointTarget& run, const std::string& path) {
+  const MPI_Comm comm = run.state.domain().comm;
+  Domain& d = run.state.domain();
   CheckpointInfo info;
   info.path = path;
   std::string error;
   bool input_problem = true; // a missing, damaged or foreign checkpoint is bad input
   std::vector<double> u, v, packed_nat, ledger_state, trapezoid_nat;
-  std::vector<std::vector<double>> term_state; // per term, in Solver::terms() order
+  std::vector<std::vector<double>> term_state; // per term, in run.terms order
   const long fam_max = max_family(d);
   const int words = words_for(fam_max);
   const int bs = 1 + words;
@@ -635,7 +623,7 @@ CheckpointInfo load_checkpoint(Solver& solver, const std::string& path) {
     info.points = static_cast<long>(f.read_attr<std::int64_t>("points", H5T_NATIVE_INT64));
     info.bonds = static_cast<long>(f.read_attr<std::int64_t>("bonds", H5T_NATIVE_INT64));
     info.scene_yaml = f.read_attr_string("scene");
-    const std::string diff = scene_difference(info.scene_yaml, solver.scene());
+    const std::string diff = scene_difference(info.scene_yaml, run.state.scene());
     if (!diff.empty())
       throw std::runtime_error("icepd: checkpoint '" + path +
                                "' was written for a different scene: " + diff);
@@ -648,13 +636,13 @@ CheckpointInfo load_checkpoint(Solver& solver, const std::string& path) {
       throw std::runtime_error("icepd: checkpoint '" + path + "' holds " +
                                std::to_string(info.bonds) + " bonds, this scene has " +
                                std::to_string(bonds_now));
-    if (info.dt != CheckpointAccess::dt(solver)) {
+    if (info.dt != run.dt) {
       char msg[160];
       std::snprintf(msg, sizeof msg, "' was written with dt = %.17g s, this run has dt = %.17g s",
-                    info.dt, CheckpointAccess::dt(solver));
+                    info.dt, run.dt);
       throw std::runtime_error("icepd: checkpoint '" + path + msg + " (was -ts_dt given?)");
     }
-    for (const auto& term : CheckpointAccess::terms(solver))
+    for (const auto& term : run.terms)
       term_state.push_back(f.read_replicated(("term:" + term->name()).c_str()));
     // Checkpoints written before the ledger was saved lack both; its sums then restart at zero.
     ledger_state = f.read_replicated("ledger");
@@ -675,7 +663,7 @@ CheckpointInfo load_checkpoint(Solver& solver, const std::string& path) {
     long my_bonds = 0, bond_first = 0;
     for (std::int32_t n : family) my_bonds += n;
     MPI_Exscan(&my_bonds, &bond_first, 1, MPI_LONG, MPI_SUM, comm);
-    if (CheckpointAccess::rank(solver) == 0) bond_first = 0;
+    if (run.state.domain().rank == 0) bond_first = 0;
     std::vector<std::uint8_t> intact(static_cast<std::size_t>(my_bonds));
     f.read_rows("bond_intact", H5T_NATIVE_UINT8, info.bonds, 1, bond_first, my_bonds,
                 intact.data());
@@ -726,37 +714,36 @@ CheckpointInfo load_checkpoint(Solver& solver, const std::string& path) {
   }
   throw_if_any(comm, mismatch, true);
 
-  solver.restore_state();
-  Vec X = CheckpointAccess::state(solver);
-  PetscScalar* x = nullptr;
-  petsc_check(VecGetArray(X, &x), "VecGetArray");
-  const std::size_t n3 = static_cast<std::size_t>(3 * d.n_owned);
-  std::copy_n(owned_u.begin(), n3, x);
-  std::copy_n(owned_v.begin(), n3, x + n3);
-  petsc_check(VecRestoreArray(X, &x), "VecRestoreArray");
-  TS ts = CheckpointAccess::ts(solver);
+  {
+    RunState::Writable state(run.state);
+    const std::size_t n3 = static_cast<std::size_t>(3 * d.n_owned);
+    std::copy_n(owned_u.begin(), n3, state.u);
+    std::copy_n(owned_v.begin(), n3, state.v);
+  }
+  TS ts = run.ts;
   petsc_check(TSSetStepNumber(ts, static_cast<PetscInt>(info.step)), "TSSetStepNumber");
   petsc_check(TSSetTime(ts, info.time), "TSSetTime");
-  auto& terms = CheckpointAccess::terms(solver);
+  auto& terms = run.terms;
   for (std::size_t k = 0; k < terms.size(); ++k)
     if (!term_state[k].empty()) terms[k]->restore_checkpoint_state(term_state[k]);
   if (!ledger_state.empty()) {
-    solver.energy_ledger().restore(ledger_state);
-    solver.energy_ledger().restore_trapezoid_nodes(trapezoid);
+    run.ledger.restore(ledger_state);
+    run.ledger.restore_trapezoid_nodes(trapezoid);
   }
   for (auto& term : terms) term->on_restart(info.time);
   return info;
 }
 
-void restart_history(Solver& solver, const CheckpointInfo& info, HistoryWriter& history) {
+void restart_history(MPI_Comm comm, const CheckpointInfo& info, HistoryWriter& history) {
   const std::string& path = info.path;
-  const MPI_Comm comm = CheckpointAccess::comm(solver);
+  int rank = 0;
+  MPI_Comm_rank(comm, &rank);
   // Rows sampled at or after the checkpoint step are dropped: the restarted run samples them
   // again (the checkpoint is taken before the step's sample).
   std::string error;
   try {
     const long kept = history.truncate_after(info.time - 0.5 * info.dt);
-    if (CheckpointAccess::rank(solver) == 0 && kept != info.history_rows)
+    if (rank == 0 && kept != info.history_rows)
       error = "icepd: history.h5 has " + std::to_string(kept) +
               " rows before t = " + std::to_string(info.time) + " s, the checkpoint '" + path +
               "' expects " + std::to_string(info.history_rows) +
@@ -765,7 +752,7 @@ void restart_history(Solver& solver, const CheckpointInfo& info, HistoryWriter& 
     error = e.what();
   }
   throw_if_any(comm, error, true);
-  if (CheckpointAccess::rank(solver) == 0) {
+  if (rank == 0) {
     std::printf("icepd: restarting from %s (step %ld, t = %.6g s)\n", path.c_str(), info.step,
                 info.time);
     std::fflush(stdout);
@@ -802,16 +789,15 @@ namespace {
 std::unique_ptr<SignalFlag> g_flag; // one run at a time per process
 }
 
-CheckpointSchedule::CheckpointSchedule(Solver& solver, const std::string& dir,
+CheckpointSchedule::CheckpointSchedule(const CheckpointTarget& run, const std::string& dir,
                                        HistoryWriter* history, bool quiet)
-    : solver_(solver), dir_(dir), history_(history), quiet_(quiet) {
+    : run_(run), dir_(dir), history_(history), quiet_(quiet) {
   last_wall_ = wall_seconds();
   if (const char* s = std::getenv("ICEPD_TEST_STALL_AT_STEP")) stall_step_ = std::atol(s);
   g_flag = std::make_unique<SignalFlag>();
-  TS ts = CheckpointAccess::ts(solver_);
+  TS ts = run_.ts;
   PetscContainer holder;
-  petsc_check(PetscContainerCreate(CheckpointAccess::comm(solver_), &holder),
-              "PetscContainerCreate");
+  petsc_check(PetscContainerCreate(run_.state.domain().comm, &holder), "PetscContainerCreate");
   petsc_check(PetscContainerSetPointer(holder, this), "PetscContainerSetPointer");
   petsc_check(PetscObjectCompose(reinterpret_cast<PetscObject>(ts), "icepd_checkpoint",
                                  reinterpret_cast<PetscObject>(holder)),
@@ -821,7 +807,7 @@ CheckpointSchedule::CheckpointSchedule(Solver& solver, const std::string& dir,
 }
 
 CheckpointSchedule::~CheckpointSchedule() {
-  TS ts = CheckpointAccess::ts(solver_);
+  TS ts = run_.ts;
   PetscObjectCompose(reinterpret_cast<PetscObject>(ts), "icepd_checkpoint", nullptr);
   TSSetPostStep(ts, nullptr);
   g_flag.reset();
@@ -830,7 +816,7 @@ CheckpointSchedule::~CheckpointSchedule() {
 void CheckpointSchedule::after_step(long step, double /*time*/) {
   if (step == stall_step_) {
     // Test hook: hang here (after step `step`, before its sample) until killed.
-    if (CheckpointAccess::rank(solver_) == 0) {
+    if (run_.state.domain().rank == 0) {
       std::fprintf(stderr, "icepd-test: stalled at step %ld\n", step);
       std::fflush(stderr);
     }
@@ -838,12 +824,12 @@ void CheckpointSchedule::after_step(long step, double /*time*/) {
     for (int k = 0; k < 60000 && SignalFlag::pending() == 0; ++k)
       std::this_thread::sleep_for(std::chrono::milliseconds(10));
   }
-  const CheckpointSettings& cs = solver_.scene().checkpoint;
-  const MPI_Comm comm = CheckpointAccess::comm(solver_);
+  const CheckpointSettings& cs = run_.state.scene().checkpoint;
+  const MPI_Comm comm = run_.state.domain().comm;
   // Every rank must take the same decision: the signal may reach the ranks at different steps,
   // and the wall clock is rank 0's.
   int local[2] = {SignalFlag::pending(), 0};
-  if (CheckpointAccess::rank(solver_) == 0 && cs.every_minutes > 0 &&
+  if (run_.state.domain().rank == 0 && cs.every_minutes > 0 &&
       wall_seconds() - last_wall_ >= 60.0 * cs.every_minutes)
     local[1] = 1;
   int global[2] = {0, 0};
@@ -854,9 +840,9 @@ void CheckpointSchedule::after_step(long step, double /*time*/) {
   if (history_) history_->flush(); // rows up to this step are on disk before the checkpoint
   const long rows = history_ ? history_->rows() : 0;
   const double t0 = wall_seconds();
-  last_path_ = write_checkpoint(solver_, dir_, rows, cs.keep);
+  last_path_ = write_checkpoint(run_, dir_, rows, cs.keep);
   last_wall_ = wall_seconds();
-  if (!quiet_ && CheckpointAccess::rank(solver_) == 0) {
+  if (!quiet_ && run_.state.domain().rank == 0) {
     std::printf("icepd: checkpoint %s (step %ld, %.2f s)\n", last_path_.c_str(), step,
                 last_wall_ - t0);
     std::fflush(stdout);

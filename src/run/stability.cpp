@@ -1,10 +1,8 @@
 #include "icepd/run/stability.hpp"
 
-#include "icepd/core/petsc_check.hpp"
 #include "icepd/domain/ghost_field.hpp"
 #include "icepd/io/io.hpp"
-#include "icepd/models/contact.hpp"
-#include "icepd/run/solver.hpp"
+#include "icepd/run/history.hpp"
 
 #include <hdf5.h>
 #include <petscsys.h>
@@ -15,6 +13,7 @@
 #include <filesystem>
 #include <iomanip>
 #include <limits>
+#include <optional>
 #include <sstream>
 
 namespace icepd {
@@ -110,24 +109,25 @@ GuardSettings GuardSettings::from_options() {
   return g;
 }
 
-StabilityGuard::StabilityGuard(Solver& solver, const GuardSettings& settings)
-    : s_(solver), settings_(settings) {
-  if (settings_.inject_point < 0) settings_.inject_point = s_.domain().n_global / 2;
+StabilityGuard::StabilityGuard(RunState& state, const Terms& terms, EnergyLedger& ledger,
+                               ForceEvaluation& evaluation, const TimeStep& time_step,
+                               const GuardSettings& settings)
+    : state_(state), terms_(terms), ledger_(ledger), evaluation_(evaluation), time_step_(time_step),
+      settings_(settings) {
+  if (settings_.inject_point < 0) settings_.inject_point = state_.domain().n_global / 2;
 }
 
 void StabilityGuard::check(long step, double time) {
   if (tripped_) return;
   const bool inject = step == settings_.inject_nan_step || step == settings_.inject_runaway_step;
   if (!inject && step % settings_.every != 0) return;
-  Domain& d = s_.domain();
-  EnergyLedger& ledger = *s_.ledger_;
+  Domain& d = state_.domain();
+  EnergyLedger& ledger = ledger_;
   const long n = d.n_owned;
-  const double dx = s_.scene().spacing, dt = s_.dt();
-  s_.restore_state();
-  PetscScalar* a = nullptr;
-  petsc_check(VecGetArray(s_.X_, &a), "VecGetArray");
-  double* u = a;
-  double* v = a + 3 * n;
+  const double dx = state_.scene().spacing, dt = time_step_.dt;
+  std::optional<RunState::Writable> access(std::in_place, state_);
+  double* u = access->u;
+  double* v = access->v;
 
   // Test hooks: corrupt the state so each guard can be seen to fire (docs/stability.md).
   if (step == settings_.inject_nan_step)
@@ -137,12 +137,12 @@ void StabilityGuard::check(long step, double time) {
     // A uniform velocity with 10x the runaway threshold in kinetic energy on the free points.
     double mass_local = 0.0, mass = 0.0;
     for (long i = 0; i < n; ++i)
-      if (s_.prescribed_of_[i] < 0) mass_local += s_.density_[i] * d.volume[i];
+      if (state_.prescribed_of()[i] < 0) mass_local += state_.density()[i] * d.volume[i];
     MPI_Allreduce(&mass_local, &mass, 1, MPI_DOUBLE, MPI_SUM, d.comm);
     const double target = 10.0 * settings_.runaway_factor * reference_energy_;
     const double speed = mass > 0 ? std::sqrt(2.0 * target / mass) : 0.0;
     for (long i = 0; i < n; ++i)
-      if (s_.prescribed_of_[i] < 0) {
+      if (state_.prescribed_of()[i] < 0) {
         v[3 * i] = speed;
         v[3 * i + 1] = v[3 * i + 2] = 0.0;
       }
@@ -171,24 +171,22 @@ void StabilityGuard::check(long step, double time) {
     } else if (ratio == buf[kStepRatio] && sid < buf[kStepPoint]) {
       buf[kStepPoint] = sid;
     }
-    if (s_.density_[i] > 0) buf[kKinetic] += 0.5 * s_.density_[i] * d.volume[i] * speed2;
+    if (state_.density()[i] > 0) buf[kKinetic] += 0.5 * state_.density()[i] * d.volume[i] * speed2;
   }
   buf[kPrescribedKinetic] = ledger.local_prescribed_kinetic(v);
   buf[kWork] = ledger.local_constraint_work();
-  buf[kDissipated] = EnergyLedger::local_dissipated(s_.terms_);
-  petsc_check(VecRestoreArray(s_.X_, &a), "VecRestoreArray");
+  buf[kDissipated] = EnergyLedger::local_dissipated(terms_);
+  access.reset(); // before the evaluation below reads the state
 
   if (op_ == MPI_OP_NULL) MPI_Op_create(guard_reduce, 1, &op_);
   double total[kSlots];
   MPI_Allreduce(buf, total, kSlots, MPI_DOUBLE, op_, d.comm);
 
   if (!ledger.has_reference && total[kNanFlag] == 0) {
-    double contact = 0.0;
-    const double strain = s_.strain_energy();
-    for (const auto& t : s_.terms_)
-      if (const auto* c = dynamic_cast<const ContactTerm*>(t.get())) contact = c->contact_energy();
+    const double strain = evaluation_.strain_energy(time);
+    const double stored = term_stored_energy(terms_); // e.g. contact, of this evaluation
     ledger.has_reference = true;
-    ledger.initial_energy = total[kKinetic] + strain + contact;
+    ledger.initial_energy = total[kKinetic] + strain + stored;
     ledger.initial_prescribed_kinetic = total[kPrescribedKinetic];
   }
   const double work = total[kPrescribedKinetic] - ledger.initial_prescribed_kinetic + total[kWork];
@@ -212,11 +210,11 @@ void StabilityGuard::check(long step, double time) {
              " J); the named point is the fastest, |v| = " + num(total[kStepRatio] * dx / dt) +
              " m/s");
   // A good state: keep it for the diagnostic snapshot of a later failure.
-  const double* uu = s_.displacement();
+  const double* uu = state_.displacement();
   good_u_.assign(uu, uu + 3 * n);
-  const double* vv = s_.velocity();
+  const double* vv = state_.velocity();
   good_v_.assign(vv, vv + 3 * n);
-  s_.restore_state();
+  state_.restore();
   good_step_ = step;
   good_time_ = time;
 }
@@ -228,28 +226,28 @@ StabilityGuard::~StabilityGuard() {
 std::string StabilityGuard::attribute_forces(long scene_id) {
   // Recompute every term's force on the point from the last good state (the state whose forces
   // produced the failing step), so the message can say which term pushed it.
-  Domain& d = s_.domain();
+  Domain& d = state_.domain();
   const long n = d.n_owned;
   long local = -1;
   for (long i = 0; i < n; ++i)
     if (d.scene_id[i] == scene_id) local = i;
   const bool from_good = good_u_.size() == static_cast<std::size_t>(3 * n) && good_step_ >= 0;
   GhostField ug(d, 3);
-  const double* src = from_good ? good_u_.data() : s_.displacement();
+  const double* src = from_good ? good_u_.data() : state_.displacement();
   std::copy(src, src + 3 * n, ug.data());
-  s_.restore_state();
+  state_.restore();
   ug.exchange();
   const double* ul = ug.data();
   const std::vector<std::uint8_t> intact = d.bond_intact; // diagnostics must not break bonds
   std::vector<double> scratch(static_cast<std::size_t>(3 * n));
-  std::vector<double> mag(s_.terms_.size(), 0.0), total(mag.size(), 0.0);
-  for (std::size_t k = 0; k < s_.terms_.size(); ++k) {
+  std::vector<double> mag(terms_.size(), 0.0), total(mag.size(), 0.0);
+  for (std::size_t k = 0; k < terms_.size(); ++k) {
     std::fill(scratch.begin(), scratch.end(), 0.0);
     ForceInput in;
     in.time = from_good ? good_time_ : 0.0;
     in.u = ul;
     in.force = scratch.data();
-    s_.terms_[k]->add_forces(in);
+    terms_[k]->add_forces(in);
     d.bond_intact = intact;
     if (local >= 0) {
       const double* f = &scratch[3 * local];
@@ -263,10 +261,10 @@ std::string StabilityGuard::attribute_forces(long scene_id) {
     << (from_good ? std::to_string(good_step_) : std::string("no earlier check")) << "):";
   std::size_t largest = 0;
   for (std::size_t k = 0; k < total.size(); ++k) {
-    o << (k ? ", " : " ") << s_.terms_[k]->name() << " " << num(total[k], 3) << " N";
+    o << (k ? ", " : " ") << terms_[k]->name() << " " << num(total[k], 3) << " N";
     if (total[k] > total[largest] || !std::isfinite(total[k])) largest = k;
   }
-  if (!total.empty()) o << " (largest: " << s_.terms_[largest]->name() << ")";
+  if (!total.empty()) o << " (largest: " << terms_[largest]->name() << ")";
   return o.str();
 }
 
@@ -277,29 +275,29 @@ void StabilityGuard::trip(long step, double time, const std::string& quantity, l
   trip_time_ = time;
   trip_quantity_ = quantity;
   trip_point_ = scene_id;
-  const PointCloud& cloud = s_.cloud();
+  const PointCloud& cloud = state_.cloud();
   std::ostringstream o;
   o << "stability guard stopped the run at step " << step << " (t = " << num(time, 6)
     << " s): " << quantity << " at point " << scene_id;
   if (scene_id >= 0 && scene_id < cloud.size) {
     const double* x = cloud.x(scene_id);
-    o << " (body '" << s_.scene().bodies[cloud.body[scene_id]].name << "', reference position ("
+    o << " (body '" << state_.scene().bodies[cloud.body[scene_id]].name << "', reference position ("
       << num(x[0]) << ", " << num(x[1]) << ", " << num(x[2]) << ") m)";
   }
   o << " " << detail << "; " << attribute_forces(scene_id);
   // The dt limit each term sets: an exceeded one is the most likely cause.
-  o << "; dt = " << num(s_.dt()) << " s";
+  o << "; dt = " << num(time_step_.dt) << " s";
   bool exceeded = false;
-  for (const auto& [name, limit] : s_.dt_limits())
-    if (s_.dt() > limit) {
+  for (const auto& [name, limit] : time_step_.limits)
+    if (time_step_.dt > limit) {
       o << (exceeded ? ", " : " exceeds the stable limit of ") << "'" << name << "' (" << num(limit)
         << " s)";
       exceeded = true;
     }
   if (!exceeded)
-    o << " is within every term's stable limit (governing '" << s_.dt_governing_term() << "', "
-      << num(s_.dt_limits().count(s_.dt_governing_term())
-                 ? s_.dt_limits().at(s_.dt_governing_term())
+    o << " is within every term's stable limit (governing '" << time_step_.governing << "', "
+      << num(time_step_.limits.count(time_step_.governing)
+                 ? time_step_.limits.at(time_step_.governing)
                  : 0.0)
       << " s)";
   message_ = o.str();
@@ -308,20 +306,15 @@ void StabilityGuard::trip(long step, double time, const std::string& quantity, l
 
 void StabilityGuard::restore_last_good() {
   if (!has_last_good()) return;
-  Domain& d = s_.domain();
-  const long n = d.n_owned;
-  s_.restore_state();
-  PetscScalar* a = nullptr;
-  petsc_check(VecGetArray(s_.X_, &a), "VecGetArray");
-  std::copy(good_u_.begin(), good_u_.end(), a);
-  std::copy(good_v_.begin(), good_v_.end(), a + 3 * n);
-  petsc_check(VecRestoreArray(s_.X_, &a), "VecRestoreArray");
+  RunState::Writable state(state_);
+  std::copy(good_u_.begin(), good_u_.end(), state.u);
+  std::copy(good_v_.begin(), good_v_.end(), state.v);
 }
 
 void StabilityGuard::write_report(const std::string& dir,
                                   const std::vector<long>& diagnostic_steps) const {
   namespace fs = std::filesystem;
-  if (s_.domain().rank == 0 && !dir.empty()) {
+  if (state_.domain().rank == 0 && !dir.empty()) {
     const fs::path h5 = fs::path(dir) / "fields.h5";
     if (fs::exists(h5)) {
       const hid_t file = H5Fopen(h5.string().c_str(), H5F_ACC_RDWR, H5P_DEFAULT);
@@ -352,7 +345,7 @@ void StabilityGuard::write_report(const std::string& dir,
         {"diagnostic_snapshots", steps},   {"message", message_}};
     write_text_file_atomic((fs::path(dir) / "guard.json").string(), to_json(JsonValue(report)));
   }
-  MPI_Barrier(s_.domain().comm);
+  MPI_Barrier(state_.domain().comm);
 }
 
 } // namespace icepd

@@ -21,7 +21,7 @@ MANY = ["--set", "time.steps=12000000"]
 ESTIMATE = re.compile(r"^estimate\s+~([0-9.]+) (s|min|h) wall on (\d+) rank\(s\) \(measured "
                       r"([0-9.e+-]+) (ms|s)/step over (\d+) steps; not included: ([^)]*)\)$", re.M)
 UNIT = {"s": 1.0, "min": 60.0, "h": 3600.0}
-DECIMALS = {"s": 1, "min": 1, "h": 2}  # as src/run/solver.cpp's seconds() prints them
+DECIMALS = {"s": 1, "min": 1, "h": 2}  # as src/run/monitor.cpp's format_duration() prints them
 
 
 def files_under(path):

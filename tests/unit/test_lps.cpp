@@ -449,7 +449,7 @@ TEST(LpsWave, ThinBarWaveSpeed) {
   const double c_expected = std::sqrt(kE / kRho), c_plane = std::sqrt((k + 4 * mu / 3) / kRho);
   const double length = 0.995 - 0.005; // fixed layer to free layer
   double t_prev = 0.0, v_prev = end_velocity(), t_cross = -1.0;
-  while (solver.dt() * static_cast<double>(solver.force_evaluations) < 3 * length / c_expected) {
+  while (solver.dt() * static_cast<double>(solver.force_evaluations()) < 3 * length / c_expected) {
     solver.advance(1);
     const double t = t_prev + solver.dt(), v = end_velocity();
     if (v_prev > 0 && v <= 0) {

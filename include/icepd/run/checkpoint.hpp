@@ -1,12 +1,15 @@
 // Checkpoint and restart: periodic and signal-triggered restart files written with parallel
 // HDF5 in a partition-independent layout (scene-id order), atomically (tmp, fsync, rename), and
-// the restart path that loads one into a Solver on any rank count. Layout and guarantees:
+// the restart path that loads one into a run on any rank count. Layout and guarantees:
 // docs/reliability.md.
 #pragma once
 
+#include "icepd/run/energy_ledger.hpp"
+#include "icepd/run/run_state.hpp"
 #include "icepd/scene/scene.hpp"
 
 #include <mpi.h>
+#include <petscts.h>
 
 #include <memory>
 #include <string>
@@ -14,8 +17,17 @@
 
 namespace icepd {
 
-class Solver;
 class HistoryWriter;
+
+// What a checkpoint saves and restores: the state (u, v, Domain::bond_intact), the terms' and
+// the ledger's state, and the time stepper's step and time.
+struct CheckpointTarget {
+  RunState& state;
+  const Terms& terms;
+  EnergyLedger& ledger;
+  TS ts;
+  double dt = 0.0; // the run's (a checkpoint continues only with the dt it was written with)
+};
 
 // Exit status of `icepd run` when a signal stopped it after writing a checkpoint (EX_TEMPFAIL:
 // "try again"; continue with --restart latest).
@@ -48,26 +60,28 @@ std::string resolve_restart(MPI_Comm comm, const std::string& argument,
 // output.* and checkpoint.* may differ.
 std::string scene_difference(const std::string& written_scene_yaml, const Scene& scene);
 
-// Collective: write the solver's current state as <dir>/checkpoint-<step>.h5 (atomically) and
+// Collective: write the run's current state as <dir>/checkpoint-<step>.h5 (atomically) and
 // delete all but the newest `keep` checkpoints. history_rows: meaningful on rank 0.
-std::string write_checkpoint(Solver& solver, const std::string& dir, long history_rows, long keep);
+std::string write_checkpoint(const CheckpointTarget& run, const std::string& dir, long history_rows,
+                             long keep);
 
-// Collective: load a checkpoint into the solver (u, v, bond_intact, step, time) after checking
+// Collective: load a checkpoint into the run (u, v, bond_intact, step, time) after checking
 // that it belongs to this scene; calls every term's on_restart. Throws InputError on mismatch.
-CheckpointInfo load_checkpoint(Solver& solver, const std::string& path);
+CheckpointInfo load_checkpoint(const CheckpointTarget& run, const std::string& path);
 
 // Collective, after load_checkpoint: drop the history rows sampled at or after the checkpoint
 // step (the restarted run samples them again) and check the rows left match the checkpoint.
-void restart_history(Solver& solver, const CheckpointInfo& info, HistoryWriter& history);
+void restart_history(MPI_Comm comm, const CheckpointInfo& info, HistoryWriter& history);
 
 // "SIGTERM", "SIGUSR1", ...
 std::string describe_stop(int signal_number);
 
 // Run-time side: signal handlers, the schedule (every N steps / T minutes / on signal) and the
-// stop request, attached to the solver's TS as a post-step hook. Collective to construct.
+// stop request, attached to the run's TS as a post-step hook. Collective to construct.
 class CheckpointSchedule {
 public:
-  CheckpointSchedule(Solver& solver, const std::string& dir, HistoryWriter* history, bool quiet);
+  CheckpointSchedule(const CheckpointTarget& run, const std::string& dir, HistoryWriter* history,
+                     bool quiet);
   ~CheckpointSchedule();
   CheckpointSchedule(const CheckpointSchedule&) = delete;
   CheckpointSchedule& operator=(const CheckpointSchedule&) = delete;
@@ -80,7 +94,7 @@ public:
   const std::string& last_checkpoint() const { return last_path_; }
 
 private:
-  Solver& solver_;
+  CheckpointTarget run_;
   std::string dir_;
   HistoryWriter* history_;
   bool quiet_;

@@ -1,19 +1,26 @@
-// Solver: owns the distributed state of one run (PETSc Vecs, TS) and the active force terms
-// (the Plan), steps it with TSBASICSYMPLECTIC, samples the history and writes the outputs.
+// Solver: one run. It sets up the pieces (docs/architecture.md, "The run/ folder") and owns
+// them: the Domain, the RunState ([u | v] and what turns forces into accelerations), the
+// Plan's terms and time step, the energy ledger, the force evaluation, the deferred sample and
+// the PETSc time stepper. run() drives them with the monitor, guard and checkpoints.
 #pragma once
 
 #include "icepd/domain/boundaries.hpp"
 #include "icepd/domain/discretization.hpp"
 #include "icepd/domain/domain.hpp"
-#include "icepd/domain/ghost_field.hpp"
 #include "icepd/domain/partition.hpp"
 #include "icepd/io/io.hpp"
 #include "icepd/models/forces.hpp"
+#include "icepd/run/deferred_sample.hpp"
+#include "icepd/run/energy_ledger.hpp"
+#include "icepd/run/evaluation.hpp"
+#include "icepd/run/plan.hpp"
+#include "icepd/run/run_state.hpp"
+#include "icepd/run/stepper.hpp"
 #include "icepd/scene/scene.hpp"
 
 #include <petscts.h>
 
-#include <functional>
+#include <exception>
 #include <iosfwd>
 #include <map>
 #include <memory>
@@ -46,8 +53,10 @@ struct StepTiming {
   std::string failure;         // non-empty: why nothing was measured (the same on every rank)
 };
 
-class EnergyLedger;
+class RunMonitor;
 class StabilityGuard;
+struct CheckpointTarget;
+struct MonitorTarget;
 
 class Solver {
 public:
@@ -57,8 +66,8 @@ public:
   Solver(const Solver&) = delete;
   Solver& operator=(const Solver&) = delete;
 
-  // The Plan and the numbers `icepd check` prints (collective; rank 0 prints), all but the
-  // run-time estimate (report_estimate).
+  // `icepd check` (src/run/report.cpp). The Plan and the numbers it prints (collective; rank 0
+  // prints), all but the run-time estimate (report_estimate).
   void report(std::ostream& out) const;
   // For `icepd check` only: it changes the state, so a run's results would depend on it.
   // Collective: one warm-up step, then timed steps (with the run's stability guard) until the
@@ -67,71 +76,63 @@ public:
   StepTiming measure_steps(double target_seconds = 0.2, long max_steps = 20);
   // The `estimate` line: planned steps x measured time per step (rank 0 prints).
   void report_estimate(std::ostream& out, const StepTiming& timing) const;
-  // Step to the end (scene time settings, capped by -ts_max_steps / -ts_max_time).
+  // Step to the end (scene time settings, capped by -ts_max_steps / -ts_max_time), with
+  // outputs in options.output_dir (src/run/run.cpp).
   RunResult run(const RunOptions& options);
   // Advance exactly n steps without output (tests, benchmarks).
-  void advance(long n);
+  void advance(long n) { stepper_->advance(n); }
 
   const Scene& scene() const { return scene_; }
   Domain& domain() { return *domain_; }
   const PointCloud& cloud() const { return cloud_; }
-  double dt() const { return dt_; }
-  const std::map<std::string, double>& dt_limits() const { return dt_limits_; }
-  const std::string& dt_governing_term() const { return dt_governing_; }
+  double dt() const { return time_step_.dt; }
+  const std::map<std::string, double>& dt_limits() const { return time_step_.limits; }
+  const std::string& dt_governing_term() const { return time_step_.governing; }
   const std::vector<std::pair<std::string, double>>& setup_seconds() const {
     return setup_seconds_;
   }
-  const std::vector<std::unique_ptr<ForceTerm>>& terms() const { return terms_; }
+  const Terms& terms() const { return terms_; }
 
   // Owned-point state in PETSc (local) order: 3 values per owned point.
-  const double* displacement() const;
-  const double* velocity() const;
-  void restore_state() const;
+  const double* displacement() const { return state_->displacement(); }
+  const double* velocity() const { return state_->velocity(); }
+  void restore_state() const { state_->restore(); }
   // Gather a per-point field (u, v: 3 comps; damage: 1) into scene-id order on every rank
   // (for tests on small scenes; O(N) per rank).
   std::vector<double> gather_natural(const std::string& field);
   // Energies of the current state, reduced over ranks (J).
-  double kinetic_energy() const;
-  double strain_energy();
+  double kinetic_energy() const { return state_->kinetic_energy(); }
+  double strain_energy() { return evaluation_->strain_energy(stepper_->time()); }
   // Force on each rigid body from the last force evaluation (N, 3 per body), reduced.
   std::vector<double> body_forces() const;
 
-  // RHS pieces (public for the PETSc callbacks). If a history sample is waiting
-  // (defer_sample), this evaluation also computes the energies and then completes it.
-  // velocity: the one that goes with q (velocity-dependent forces, e.g. contact dashpots);
-  // null = the TS solution's, which the split symplectic schemes update in place.
+  // The momentum RHS (what the PETSc callbacks call, DeferredSample::evaluate).
   void compute_acceleration(double time, Vec q, Vec accel, bool want_energy,
-                            Vec velocity = nullptr);
-  long force_evaluations = 0;
-  double last_energy = 0.0;
-  // Energy bookkeeping of this run (src/run/stability.cpp), e.g. for checkpoints.
+                            Vec velocity = nullptr) {
+    sample_->evaluate(time, q, accel, want_energy, velocity);
+  }
+  // Force evaluations of steps so far.
+  long force_evaluations() const { return evaluation_->count(); }
+  // Energy bookkeeping of this run (src/run/energy_ledger.cpp), e.g. for checkpoints.
   EnergyLedger& energy_ledger() { return *ledger_; }
 
 private:
-  // The force evaluation itself (compute_acceleration without the deferred sample).
-  void evaluate(double time, Vec q, Vec accel, bool want_energy, Vec velocity = nullptr);
-  // An evaluation at u with energies that is not a step's (not counted in force_evaluations).
-  void evaluate_diagnostic(double time, Vec u);
-  // History samples and field snapshots without an extra force evaluation (run()): output
-  // taken after step n saves its state's u and lets the first evaluation of step n + 1, which
-  // with symplectic Euler (or RK) is at exactly that u, supply the energies, broken bonds,
-  // contact, body forces and stress. If the next evaluation is at another u (velocity Verlet
-  // drifts first), or none comes (end of the run), finish_sample() evaluates the saved u
-  // itself first, as every sample did before. Either way the trajectory does not depend on
-  // how often the run samples.
-  void defer_sample(double time, std::function<void()> complete);
-  bool at_sampled_state(Vec q) const; // collective
-  void finish_sample();               // collective; no-op if none is waiting
-  std::function<void()> pending_sample_;
-  Vec sampled_u_ = nullptr;
-  double sampled_time_ = 0.0;
+  // What the monitor, guard and checkpoints work on.
+  MonitorTarget monitor_target();
+  CheckpointTarget checkpoint_target();
+  std::unique_ptr<StabilityGuard> make_guard();
 
-  void build_terms();
-  void choose_dt();
-  void setup_ts();
-  void set_initial_state();
-  void local_field(const std::string& name, std::vector<double>& values) const;
-  JsonObject setup_json() const;
+  // run()'s steps (src/run/run.cpp).
+  struct Stepping {
+    long first_evaluation = 0; // force_evaluations() before
+    double wall = 0.0, cpu_max = 0.0;
+    std::exception_ptr failure;
+  };
+  void open_outputs(RunMonitor& mon, const RunOptions& options);
+  Stepping advance_monitored(RunMonitor& mon);
+  RunResult finish(RunMonitor& mon, const RunOptions& options, Stepping& stepping);
+  void write_run_json(const std::string& dir, const RunResult& result,
+                      const Stepping& stepping) const;
 
   MPI_Comm comm_;
   int rank_ = 0, ranks_ = 1;
@@ -140,29 +141,13 @@ private:
   PartitionStats partition_stats_;
   std::vector<std::pair<std::string, double>> setup_seconds_; // rank 0's set-up phase timings
   std::unique_ptr<Domain> domain_;
-  std::vector<std::unique_ptr<ForceTerm>> terms_;
-  std::vector<int> prescribed_of_; // per owned point: index into prescribed_ or -1
-  std::vector<Prescribed> prescribed_;
-  std::vector<double> density_; // per owned point (kg/m^3); rigid points 0
-  std::vector<double> force_;   // 3 per owned point, work array
-  std::map<std::string, double> dt_limits_;
-  std::string dt_governing_;
-  double dt_ = 0.0;
-  long planned_steps_ = 0;
-
-  Vec X_ = nullptr;                     // TS solution [u | v] per rank
-  std::unique_ptr<GhostField> u_ghost_; // displacement with ghosts
-  IS is_u_ = nullptr, is_v_ = nullptr;
-  TS ts_ = nullptr;
-  mutable Vec u_view_ = nullptr, v_view_ = nullptr;
-  mutable const double* u_array_ = nullptr;
-  mutable const double* v_array_ = nullptr;
-
+  std::unique_ptr<RunState> state_;
+  Terms terms_;
   std::unique_ptr<EnergyLedger> ledger_; // work of prescribed motions, dissipation
-
-  friend struct RunMonitor;
-  friend class StabilityGuard;    // src/run/stability.cpp: checks and diagnoses the state
-  friend struct CheckpointAccess; // src/run/checkpoint.cpp: save and restore the state
+  TimeStep time_step_;
+  std::unique_ptr<ForceEvaluation> evaluation_;
+  std::unique_ptr<DeferredSample> sample_;
+  std::unique_ptr<Stepper> stepper_;
 };
 
 } // namespace icepd

@@ -3,9 +3,10 @@
 // docs/stability.md states the thresholds.
 #pragma once
 
-#include "icepd/domain/domain.hpp"
-#include "icepd/models/forces.hpp"
 #include "icepd/run/energy_ledger.hpp"
+#include "icepd/run/evaluation.hpp"
+#include "icepd/run/plan.hpp"
+#include "icepd/run/run_state.hpp"
 #include "icepd/scene/scene.hpp"
 
 #include <map>
@@ -15,8 +16,6 @@
 #include <vector>
 
 namespace icepd {
-
-class Solver;
 
 // The run-time guard stopped the run. Thrown on every rank with the same one-line message.
 class StabilityError : public std::runtime_error {
@@ -49,7 +48,11 @@ struct GuardSettings {
 // Collective per check: one pass over the owned points and one MPI_Allreduce of 9 doubles.
 class StabilityGuard {
 public:
-  StabilityGuard(Solver& solver, const GuardSettings& settings);
+  // The guard reads and (test hooks, restore_last_good) writes `state`, evaluates through
+  // `evaluation` (the reference energy) and `terms` (a trip's force attribution).
+  StabilityGuard(RunState& state, const Terms& terms, EnergyLedger& ledger,
+                 ForceEvaluation& evaluation, const TimeStep& time_step,
+                 const GuardSettings& settings);
   ~StabilityGuard();
   StabilityGuard(const StabilityGuard&) = delete;
   StabilityGuard& operator=(const StabilityGuard&) = delete;
@@ -60,7 +63,7 @@ public:
   long last_good_step() const { return good_step_; }
   double last_good_time() const { return good_time_; }
   bool has_last_good() const { return good_step_ >= 0; }
-  // Copy the last good u, v into the solver's state (for the diagnostic snapshot).
+  // Copy the last good u, v into the run's state (for the diagnostic snapshot).
   void restore_last_good();
   // Collective, after the field file is closed: mark the given snapshots diagnostic=1 in
   // fields.h5 (rank 0) and write guard.json with the message.
@@ -70,7 +73,11 @@ private:
   [[noreturn]] void trip(long step, double time, const std::string& quantity, long scene_id,
                          const std::string& detail);
   std::string attribute_forces(long scene_id);
-  Solver& s_;
+  RunState& state_;
+  const Terms& terms_;
+  EnergyLedger& ledger_;
+  ForceEvaluation& evaluation_;
+  const TimeStep& time_step_;
   GuardSettings settings_;
   std::vector<double> good_u_, good_v_;
   long good_step_ = -1;

@@ -1,0 +1,23 @@
+// The output directory of a run: a new run never overwrites another's outputs (--overwrite
+// replaces them); a restart continues the run in the directory it came from.
+#pragma once
+
+#include "icepd/scene/scene.hpp"
+
+#include <mpi.h>
+
+#include <string>
+
+namespace icepd {
+
+// The files a run writes and a new run refuses to overwrite.
+inline constexpr const char* kRunOutputs[] = {"history.h5", "fields.h5", "fields.xdmf", "run.json"};
+
+// Collective (rank 0 decides and touches the disk): check dir against the policy, remove the
+// previous run's outputs if overwrite, create dir and write the effective scene.yaml. restart:
+// dir must hold the history.h5 and fields.h5 of the run being continued. Throws InputError
+// (rank 0 gets the message) on every rank.
+void prepare_output_dir(MPI_Comm comm, const Scene& scene, const std::string& dir, bool overwrite,
+                        bool restart);
+
+} // namespace icepd

@@ -1,0 +1,52 @@
+#include "icepd/run/output_dir.hpp"
+
+#include "icepd/io/io.hpp"
+
+#include <filesystem>
+#include <system_error>
+
+namespace icepd {
+
+namespace {
+
+// Rank 0: why dir cannot take this run ("" = it can, and it is ready).
+std::string make_ready(const Scene& scene, const std::string& dir, bool overwrite, bool restart) {
+  namespace fs = std::filesystem;
+  std::error_code ec;
+  if (restart) {
+    const char* missing = nullptr; // the last one, as the message has always named
+    for (const char* f : {"history.h5", "fields.h5"})
+      if (!fs::exists(fs::path(dir) / f)) missing = f;
+    if (missing)
+      return "icepd: --restart continues the run in its output directory, but '" + dir +
+             "' has no " + missing + " (give -o the directory the checkpoint came from)";
+  } else {
+    for (const char* f : kRunOutputs)
+      if (fs::exists(fs::path(dir) / f)) {
+        if (!overwrite)
+          return "icepd: output directory '" + dir + "' already holds a run (" + f +
+                 "); choose another -o DIR or pass --overwrite to replace it";
+        fs::remove(fs::path(dir) / f, ec);
+      }
+  }
+  fs::create_directories(dir, ec);
+  if (ec || !fs::is_directory(dir))
+    return "icepd: cannot create output directory '" + dir + "': " + ec.message();
+  write_text_file_atomic((fs::path(dir) / "scene.yaml").string(), scene.yaml_text);
+  return "";
+}
+
+} // namespace
+
+void prepare_output_dir(MPI_Comm comm, const Scene& scene, const std::string& dir, bool overwrite,
+                        bool restart) {
+  int rank = 0;
+  MPI_Comm_rank(comm, &rank);
+  std::string message;
+  if (rank == 0) message = make_ready(scene, dir, overwrite, restart);
+  int problem = message.empty() ? 0 : 1;
+  MPI_Bcast(&problem, 1, MPI_INT, 0, comm);
+  if (problem) throw InputError(rank == 0 ? message : "output directory problem (see rank 0)");
+}
+
+} // namespace icepd

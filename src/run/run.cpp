@@ -1,0 +1,146 @@
+// Solver::run, a recipe of named steps: prepare the output directory, open the writers (and
+// continue a restarted run's), attach the guard and checkpoints, advance under the monitor,
+// finish (the guard's evidence, the final snapshot, run.json).
+#include "icepd/core/petsc_check.hpp"
+#include "icepd/core/timing.hpp"
+#include "icepd/core/version.hpp"
+#include "icepd/run/monitor.hpp"
+#include "icepd/run/output_dir.hpp"
+#include "icepd/run/solver.hpp"
+#include "icepd/run/stability.hpp"
+
+#include <filesystem>
+#include <system_error>
+
+namespace icepd {
+
+RunResult Solver::run(const RunOptions& options) {
+  RunMonitor mon(monitor_target(), options.quiet);
+  if (!options.output_dir.empty()) open_outputs(mon, options);
+  mon.set_guard(make_guard());
+  Stepping stepping = advance_monitored(mon);
+  return finish(mon, options, stepping);
+}
+
+void Solver::open_outputs(RunMonitor& mon, const RunOptions& options) {
+  namespace fs = std::filesystem;
+  const std::string& dir = options.output_dir;
+  const bool restart = !options.restart.empty();
+  // A checkpoint is checked against this scene (and loaded) before anything in dir changes.
+  const CheckpointInfo info =
+      restart ? load_checkpoint(checkpoint_target(), options.restart) : CheckpointInfo{};
+  prepare_output_dir(comm_, scene_, dir, options.overwrite, restart);
+  mon.open_writers(dir, restart);
+  if (restart) {
+    restart_history(comm_, info, *mon.history());
+    std::error_code ec;
+    if (rank_ == 0) fs::remove(fs::path(dir) / "run.json", ec); // running again: not complete
+  }
+  mon.set_checkpoints(
+      std::make_unique<CheckpointSchedule>(checkpoint_target(), dir, mon.history(), options.quiet));
+}
+
+Solver::Stepping Solver::advance_monitored(RunMonitor& mon) {
+  Stepping s;
+  mon.attach();
+  const long step0 = stepper_->step();
+  s.first_evaluation = force_evaluations();
+  MPI_Barrier(comm_);
+  const double t0 = MPI_Wtime();
+  const double cpu0 = process_cpu_seconds();
+  try {
+    advance(time_step_.planned_steps - step0);
+    sample_->finish(); // a sample after the last step the TS took (e.g. stopped by a signal)
+  } catch (...) {
+    s.failure = std::current_exception();
+    sample_->drop(); // an evaluation failed: its sample is not completed
+  }
+  s.wall = MPI_Wtime() - t0;
+  // CPU time of the stepping loop on the busiest rank: what a loaded, shared box still
+  // measures faithfully (tests/benchmarks/run-plate, docs/performance.md).
+  const double cpu_local = process_cpu_seconds() - cpu0;
+  s.cpu_max = cpu_local;
+  MPI_Allreduce(&cpu_local, &s.cpu_max, 1, MPI_DOUBLE, MPI_MAX, comm_);
+  mon.detach();
+  return s;
+}
+
+RunResult Solver::finish(RunMonitor& mon, const RunOptions& options, Stepping& stepping) {
+  RunResult result;
+  const long steps = stepper_->step();
+  const double time = stepper_->time();
+  result.steps = steps;
+  result.time = time;
+  result.wall_time_s = stepping.wall;
+  const double bond_evals = static_cast<double>(domain_->global_bonds()) * // collective
+                            static_cast<double>(force_evaluations() - stepping.first_evaluation);
+  result.bond_updates_per_s = stepping.wall > 0 ? bond_evals / stepping.wall : 0.0;
+  std::exception_ptr& failure = stepping.failure;
+  StabilityGuard* guard = mon.guard();
+  const bool interrupted = mon.checkpoints() && mon.checkpoints()->stopped();
+  if (failure && guard && guard->tripped()) { // keep the evidence, then report
+    PetscPopErrorHandler();
+    failure = std::make_exception_ptr(StabilityError(guard->message()));
+    std::vector<long> diagnostic;
+    if (mon.has_fields()) {
+      mon.snapshot(steps, time);
+      diagnostic.push_back(steps);
+      if (guard->has_last_good() && guard->last_good_step() != steps) {
+        guard->restore_last_good();
+        mon.snapshot(guard->last_good_step(), guard->last_good_time());
+        diagnostic.push_back(guard->last_good_step());
+      }
+      mon.close_fields(); // closes fields.h5 so the snapshots can be marked
+    }
+    guard->write_report(options.output_dir, diagnostic);
+  }
+  if (mon.has_fields() && !failure && !interrupted) mon.observe(steps, time, false, true, true);
+  if (mon.history()) mon.history()->flush();
+  mon.progress(steps, time, true);
+  if (failure) std::rethrow_exception(failure);
+  if (interrupted) { // the checkpoint holds the state; no final snapshot and no run.json
+    result.interrupted = true;
+    result.stop_signal = mon.checkpoints()->stop_signal();
+    result.checkpoint = mon.checkpoints()->last_checkpoint();
+    return result;
+  }
+  write_run_json(options.output_dir, result, stepping);
+  return result;
+}
+
+void Solver::write_run_json(const std::string& dir, const RunResult& result,
+                            const Stepping& stepping) const {
+  const long total_bonds = domain_->global_bonds(); // collective
+  if (dir.empty() || rank_ != 0) return;
+  JsonObject limits;
+  for (const auto& [name, l] : time_step_.limits) limits.emplace_back(name, l);
+  JsonObject phases;
+  for (const auto& [phase, sec] : setup_seconds_) phases.emplace_back(phase, sec);
+  const JsonObject run{
+      {"version", ICEPD_VERSION},
+      {"scene", scene_.name},
+      {"scene_path", scene_.source_path},
+      {"ranks", ranks_},
+      {"steps", result.steps},
+      {"time_s", result.time},
+      {"dt", time_step_.dt},
+      {"dt_limits", limits},
+      {"dt_governing_term", time_step_.governing},
+      {"energy_balance_error", ledger_->max_balance_error},
+      {"integrator", scene_.time.integrator == Integrator::SymplecticEuler ? "symplectic_euler"
+                                                                           : "velocity_verlet"},
+      {"points", domain_->n_global},
+      {"bonds", total_bonds},
+      {"force_evaluations", force_evaluations() - stepping.first_evaluation},
+      {"wall_time_s", stepping.wall},
+      {"cpu_time_s", stepping.cpu_max},
+      {"bond_updates_per_s", result.bond_updates_per_s},
+      {"partition_imbalance", partition_stats_.imbalance},
+      {"partition_edge_cut", partition_stats_.edge_cut},
+      {"setup_s", phases},
+  };
+  write_text_file_atomic((std::filesystem::path(dir) / "run.json").string(),
+                         to_json(JsonValue(run)));
+}
+
+} // namespace icepd
