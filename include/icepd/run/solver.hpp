@@ -106,7 +106,7 @@ public:
   // Force on each rigid body from the last force evaluation (N, 3 per body), reduced.
   std::vector<double> body_forces() const;
 
-  // The momentum RHS (what the PETSc callbacks call, DeferredSample::evaluate).
+  // The momentum RHS, as the PETSc callbacks evaluate it (DeferredSample::evaluate).
   void compute_acceleration(double time, Vec q, Vec accel, bool want_energy,
                             Vec velocity = nullptr) {
     sample_->evaluate(time, q, accel, want_energy, velocity);
