@@ -17,7 +17,7 @@ icepd_layer(scene
 icepd_layer(domain
   DEPENDS scene core
   SOURCES domain/discretization.cpp domain/partition.cpp domain/domain.cpp
-          domain/ghost_field.cpp)
+          domain/ghost_field.cpp domain/boundaries.cpp)
 icepd_layer(io
   DEPENDS core
   SOURCES io/hdf5.cpp io/history_writer.cpp io/field_writer.cpp io/xdmf.cpp io/json.cpp
@@ -30,8 +30,11 @@ icepd_layer(models
           models/contact.cpp)
 icepd_layer(run
   DEPENDS models io domain scene core
-  SOURCES run/solver.cpp run/stability.cpp run/checkpoint_write.cpp run/checkpoint_read.cpp
-          run/checkpoint_schedule.cpp run/checkpoint_scene.cpp)
+  SOURCES run/run_state.cpp run/plan.cpp run/energy_ledger.cpp run/evaluation.cpp
+          run/deferred_sample.cpp run/stepper.cpp run/stability.cpp run/checkpoint_write.cpp
+          run/checkpoint_read.cpp run/checkpoint_schedule.cpp run/checkpoint_scene.cpp
+          run/history.cpp run/monitor.cpp run/output_dir.cpp run/solver.cpp run/run.cpp
+          run/report.cpp)
 icepd_layer(app
   DEPENDS run models io domain scene core
   SOURCES app/app.cpp)

@@ -5,7 +5,6 @@
 
 #include "icepd/domain/domain.hpp"
 #include "icepd/run/checkpoint.hpp"
-#include "icepd/run/solver.hpp"
 
 #include <mpi.h>
 
@@ -15,17 +14,6 @@
 #include <vector>
 
 namespace icepd {
-
-// Friend of Solver: the checkpoint code reads and replaces the solver's private state.
-struct CheckpointAccess {
-  static TS ts(Solver& s) { return s.ts_; }
-  static Vec state(Solver& s) { return s.X_; }
-  static double dt(const Solver& s) { return s.dt_; }
-  static MPI_Comm comm(const Solver& s) { return s.comm_; }
-  static int rank(const Solver& s) { return s.rank_; }
-  static int ranks(const Solver& s) { return s.ranks_; }
-  static std::vector<std::unique_ptr<ForceTerm>>& terms(Solver& s) { return s.terms_; }
-};
 
 constexpr const char* kFormat = "icepd-checkpoint";
 constexpr long kFormatVersion = 1;

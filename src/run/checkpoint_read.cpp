@@ -131,14 +131,14 @@ std::string resolve_restart(MPI_Comm comm, const std::string& argument,
   return broadcast_string(comm, path);
 }
 
-CheckpointInfo load_checkpoint(Solver& solver, const std::string& path) {
-  const MPI_Comm comm = CheckpointAccess::comm(solver);
-  Domain& d = solver.domain();
+CheckpointInfo load_checkpoint(const CheckpointTarget& run, const std::string& path) {
+  const MPI_Comm comm = run.state.domain().comm;
+  Domain& d = run.state.domain();
   CheckpointInfo info;
   info.path = path;
   std::string error;
   std::vector<double> u, v, packed_nat, ledger_state, trapezoid_nat;
-  std::vector<std::vector<double>> term_state; // per term, in Solver::terms() order
+  std::vector<std::vector<double>> term_state; // per term, in run.terms order
   const long fam_max = max_family(d);
   const int words = words_for(fam_max);
   const int bs = 1 + words;
@@ -153,7 +153,7 @@ CheckpointInfo load_checkpoint(Solver& solver, const std::string& path) {
     info.scene_yaml = f.read_attribute<std::string>("scene");
     if (f.has_attribute("scene_json"))
       info.scene_json = f.read_attribute<std::string>("scene_json");
-    const std::string diff = scene_difference(info, solver.scene());
+    const std::string diff = scene_difference(info, run.state.scene());
     if (!diff.empty())
       throw std::runtime_error("icepd: checkpoint '" + path +
                                "' was written for a different scene: " + diff);
@@ -166,13 +166,13 @@ CheckpointInfo load_checkpoint(Solver& solver, const std::string& path) {
       throw std::runtime_error("icepd: checkpoint '" + path + "' holds " +
                                std::to_string(info.bonds) + " bonds, this scene has " +
                                std::to_string(bonds_now));
-    if (info.dt != CheckpointAccess::dt(solver)) {
+    if (info.dt != run.dt) {
       char msg[160];
       std::snprintf(msg, sizeof msg, "' was written with dt = %.17g s, this run has dt = %.17g s",
-                    info.dt, CheckpointAccess::dt(solver));
+                    info.dt, run.dt);
       throw std::runtime_error("icepd: checkpoint '" + path + msg + " (was -ts_dt given?)");
     }
-    for (const auto& term : CheckpointAccess::terms(solver))
+    for (const auto& term : run.terms)
       term_state.push_back(f.read_replicated("term:" + term->name()));
     // Checkpoints written before the ledger was saved lack both; its sums then restart at zero.
     ledger_state = f.read_replicated("ledger");
@@ -193,7 +193,7 @@ CheckpointInfo load_checkpoint(Solver& solver, const std::string& path) {
     long my_bonds = 0, bond_first = 0;
     for (std::int32_t n : family) my_bonds += n;
     MPI_Exscan(&my_bonds, &bond_first, 1, MPI_LONG, MPI_SUM, comm);
-    if (CheckpointAccess::rank(solver) == 0) bond_first = 0;
+    if (run.state.domain().rank == 0) bond_first = 0;
     std::vector<std::uint8_t> intact(static_cast<std::size_t>(my_bonds));
     f.read_rows("bond_intact", H5T_NATIVE_UINT8, info.bonds, 1, bond_first, my_bonds,
                 intact.data());
@@ -244,37 +244,36 @@ CheckpointInfo load_checkpoint(Solver& solver, const std::string& path) {
   }
   throw_if_any<InputError>(comm, mismatch);
 
-  solver.restore_state();
-  Vec X = CheckpointAccess::state(solver);
-  PetscScalar* x = nullptr;
-  petsc_check(VecGetArray(X, &x), "VecGetArray");
-  const std::size_t n3 = static_cast<std::size_t>(3 * d.n_owned);
-  std::copy_n(owned_u.begin(), n3, x);
-  std::copy_n(owned_v.begin(), n3, x + n3);
-  petsc_check(VecRestoreArray(X, &x), "VecRestoreArray");
-  TS ts = CheckpointAccess::ts(solver);
+  {
+    RunState::Writable state(run.state);
+    const std::size_t n3 = static_cast<std::size_t>(3 * d.n_owned);
+    std::copy_n(owned_u.begin(), n3, state.u);
+    std::copy_n(owned_v.begin(), n3, state.v);
+  }
+  TS ts = run.ts;
   petsc_check(TSSetStepNumber(ts, static_cast<PetscInt>(info.step)), "TSSetStepNumber");
   petsc_check(TSSetTime(ts, info.time), "TSSetTime");
-  auto& terms = CheckpointAccess::terms(solver);
+  auto& terms = run.terms;
   for (std::size_t k = 0; k < terms.size(); ++k)
     if (!term_state[k].empty()) terms[k]->restore_checkpoint_state(term_state[k]);
   if (!ledger_state.empty()) {
-    solver.energy_ledger().restore(ledger_state);
-    solver.energy_ledger().restore_trapezoid_nodes(trapezoid);
+    run.ledger.restore(ledger_state);
+    run.ledger.restore_trapezoid_nodes(trapezoid);
   }
   for (auto& term : terms) term->on_restart(info.time);
   return info;
 }
 
-void restart_history(Solver& solver, const CheckpointInfo& info, HistoryWriter& history) {
+void restart_history(MPI_Comm comm, const CheckpointInfo& info, HistoryWriter& history) {
   const std::string& path = info.path;
-  const MPI_Comm comm = CheckpointAccess::comm(solver);
+  int rank = 0;
+  MPI_Comm_rank(comm, &rank);
   // Rows sampled at or after the checkpoint step are dropped: the restarted run samples them
   // again (the checkpoint is taken before the step's sample).
   std::string error;
   try {
     const long kept = history.truncate_after(info.time - 0.5 * info.dt);
-    if (CheckpointAccess::rank(solver) == 0 && kept != info.history_rows)
+    if (rank == 0 && kept != info.history_rows)
       error = "icepd: history.h5 has " + std::to_string(kept) +
               " rows before t = " + std::to_string(info.time) + " s, the checkpoint '" + path +
               "' expects " + std::to_string(info.history_rows) +
@@ -283,7 +282,7 @@ void restart_history(Solver& solver, const CheckpointInfo& info, HistoryWriter& 
     error = e.what();
   }
   throw_if_any<InputError>(comm, error);
-  if (CheckpointAccess::rank(solver) == 0) {
+  if (rank == 0) {
     std::printf("icepd: restarting from %s (step %ld, t = %.6g s)\n", path.c_str(), info.step,
                 info.time);
     std::fflush(stdout);

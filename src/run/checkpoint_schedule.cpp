@@ -98,16 +98,15 @@ namespace {
 std::unique_ptr<SignalFlag> g_flag; // one run at a time per process
 }
 
-CheckpointSchedule::CheckpointSchedule(Solver& solver, const std::string& dir,
+CheckpointSchedule::CheckpointSchedule(const CheckpointTarget& run, const std::string& dir,
                                        HistoryWriter* history, bool quiet)
-    : solver_(solver), dir_(dir), history_(history), quiet_(quiet) {
+    : run_(run), dir_(dir), history_(history), quiet_(quiet) {
   last_wall_ = wall_seconds();
   if (const char* s = std::getenv("ICEPD_TEST_STALL_AT_STEP")) stall_step_ = std::atol(s);
   g_flag = std::make_unique<SignalFlag>();
-  TS ts = CheckpointAccess::ts(solver_);
+  TS ts = run_.ts;
   PetscContainer holder;
-  petsc_check(PetscContainerCreate(CheckpointAccess::comm(solver_), &holder),
-              "PetscContainerCreate");
+  petsc_check(PetscContainerCreate(run_.state.domain().comm, &holder), "PetscContainerCreate");
   petsc_check(PetscContainerSetPointer(holder, this), "PetscContainerSetPointer");
   petsc_check(PetscObjectCompose(reinterpret_cast<PetscObject>(ts), "icepd_checkpoint",
                                  reinterpret_cast<PetscObject>(holder)),
@@ -117,7 +116,7 @@ CheckpointSchedule::CheckpointSchedule(Solver& solver, const std::string& dir,
 }
 
 CheckpointSchedule::~CheckpointSchedule() {
-  TS ts = CheckpointAccess::ts(solver_);
+  TS ts = run_.ts;
   PetscObjectCompose(reinterpret_cast<PetscObject>(ts), "icepd_checkpoint", nullptr);
   TSSetPostStep(ts, nullptr);
   g_flag.reset();
@@ -126,7 +125,7 @@ CheckpointSchedule::~CheckpointSchedule() {
 void CheckpointSchedule::after_step(long step, double /*time*/) {
   if (step == stall_step_) {
     // Test hook: hang here (after step `step`, before its sample) until killed.
-    if (CheckpointAccess::rank(solver_) == 0) {
+    if (run_.state.domain().rank == 0) {
       std::fprintf(stderr, "icepd-test: stalled at step %ld\n", step);
       std::fflush(stderr);
     }
@@ -134,12 +133,12 @@ void CheckpointSchedule::after_step(long step, double /*time*/) {
     for (int k = 0; k < 60000 && SignalFlag::pending() == 0; ++k)
       std::this_thread::sleep_for(std::chrono::milliseconds(10));
   }
-  const CheckpointSettings& cs = solver_.scene().checkpoint;
-  const MPI_Comm comm = CheckpointAccess::comm(solver_);
+  const CheckpointSettings& cs = run_.state.scene().checkpoint;
+  const MPI_Comm comm = run_.state.domain().comm;
   // Every rank must take the same decision: the signal may reach the ranks at different steps,
   // and the wall clock is rank 0's.
   int local[2] = {SignalFlag::pending(), 0};
-  if (CheckpointAccess::rank(solver_) == 0 && cs.every_minutes > 0 &&
+  if (run_.state.domain().rank == 0 && cs.every_minutes > 0 &&
       wall_seconds() - last_wall_ >= 60.0 * cs.every_minutes)
     local[1] = 1;
   int global[2] = {0, 0};
@@ -150,9 +149,9 @@ void CheckpointSchedule::after_step(long step, double /*time*/) {
   if (history_) history_->flush(); // rows up to this step are on disk before the checkpoint
   const long rows = history_ ? history_->rows() : 0;
   const double t0 = wall_seconds();
-  last_path_ = write_checkpoint(solver_, dir_, rows, cs.keep);
+  last_path_ = write_checkpoint(run_, dir_, rows, cs.keep);
   last_wall_ = wall_seconds();
-  if (!quiet_ && CheckpointAccess::rank(solver_) == 0) {
+  if (!quiet_ && run_.state.domain().rank == 0) {
     std::printf("icepd: checkpoint %s (step %ld, %.2f s)\n", last_path_.c_str(), step,
                 last_wall_ - t0);
     std::fflush(stdout);

@@ -53,12 +53,13 @@ void write_replicated(const h5::File& f, const std::string& name, const std::vec
 
 } // namespace
 
-std::string write_checkpoint(Solver& solver, const std::string& dir, long history_rows, long keep) {
+std::string write_checkpoint(const CheckpointTarget& run, const std::string& dir, long history_rows,
+                             long keep) {
   namespace fs = std::filesystem;
-  const MPI_Comm comm = CheckpointAccess::comm(solver);
-  const int rank = CheckpointAccess::rank(solver);
-  Domain& d = solver.domain();
-  TS ts = CheckpointAccess::ts(solver);
+  const MPI_Comm comm = run.state.domain().comm;
+  const int rank = run.state.domain().rank;
+  Domain& d = run.state.domain();
+  TS ts = run.ts;
   PetscInt step = 0;
   PetscReal time = 0.0;
   petsc_check(TSGetStepNumber(ts, &step), "TSGetStepNumber");
@@ -71,10 +72,10 @@ std::string write_checkpoint(Solver& solver, const std::string& dir, long histor
   const std::string tmp_path = final_path + ".tmp";
 
   // Gather everything in natural order before touching the file.
-  const std::vector<double> u = d.natural_block(solver.displacement(), 3);
-  solver.restore_state();
-  const std::vector<double> v = d.natural_block(solver.velocity(), 3);
-  solver.restore_state();
+  const std::vector<double> u = d.natural_block(run.state.displacement(), 3);
+  run.state.restore();
+  const std::vector<double> v = d.natural_block(run.state.velocity(), 3);
+  run.state.restore();
   const long fam_max = max_family(d);
   const int words = words_for(fam_max);
   const int bs = 1 + words;
@@ -93,7 +94,7 @@ std::string write_checkpoint(Solver& solver, const std::string& dir, long histor
     }
   }
   const std::vector<double> nat = d.natural_block(packed.data(), bs);
-  EnergyLedger& ledger = solver.energy_ledger();
+  EnergyLedger& ledger = run.ledger;
   const std::vector<double> ledger_state = ledger.state(); // collective
   const std::vector<double> trapezoid = ledger.trapezoid_nodes();
   const std::vector<double> trapezoid_nat = d.natural_block(trapezoid.data(), 6);
@@ -126,15 +127,15 @@ std::string write_checkpoint(Solver& solver, const std::string& dir, long histor
     f.write_attribute<std::int64_t>("format_version", kFormatVersion);
     f.write_attribute<std::int64_t>("step", step);
     f.write_attribute<double>("time", time);
-    f.write_attribute<double>("dt", CheckpointAccess::dt(solver));
+    f.write_attribute<double>("dt", run.dt);
     f.write_attribute<std::int64_t>("history_rows", history_rows);
     f.write_attribute<std::int64_t>("points", d.n_global);
     f.write_attribute<std::int64_t>("bonds", total_bonds);
-    f.write_attribute<std::int64_t>("ranks", CheckpointAccess::ranks(solver));
-    f.write_attribute<std::string>("scene", solver.scene().yaml_text);
-    f.write_attribute<std::string>("scene_json", scene_json_text(solver.scene()));
+    f.write_attribute<std::int64_t>("ranks", run.state.domain().ranks);
+    f.write_attribute<std::string>("scene", run.state.scene().yaml_text);
+    f.write_attribute<std::string>("scene_json", scene_json_text(run.state.scene()));
     f.write_attribute<std::string>("version", ICEPD_VERSION);
-    for (const auto& term : CheckpointAccess::terms(solver)) {
+    for (const auto& term : run.terms) {
       const std::vector<double> values = term->checkpoint_state(); // collective
       if (!values.empty()) write_replicated(f, "term:" + term->name(), values, rank);
     }
