@@ -11,7 +11,7 @@ set(ICEPD_TEST_ENV "OMPI_ALLOW_RUN_AS_ROOT=1;OMPI_ALLOW_RUN_AS_ROOT_CONFIRM=1;OM
 find_program(ICEPD_PYTHON NAMES python3 PATHS /usr/bin NO_DEFAULT_PATH)
 
 # Unit tests: one GoogleTest binary, run on one rank.
-file(GLOB UNIT_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/unit/*.cpp)
+file(GLOB_RECURSE UNIT_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/unit/*.cpp)
 if(UNIT_SOURCES)
   add_executable(icepd_unit ${UNIT_SOURCES} ${CMAKE_CURRENT_SOURCE_DIR}/support/mpi_main.cpp)
   target_link_libraries(icepd_unit PRIVATE icepd_app GTest::gtest Eigen3::Eigen)
@@ -20,7 +20,7 @@ if(UNIT_SOURCES)
   add_test(NAME unit COMMAND ${ICEPD_MPIEXEC} -n 1 $<TARGET_FILE:icepd_unit>)
   set_tests_properties(unit PROPERTIES ENVIRONMENT "${ICEPD_TEST_ENV}")
   # Built for the library's target, so it sees (and calls) the AVX-512 kernels where they exist.
-  set_source_files_properties(unit/test_correspondence_kernels.cpp PROPERTIES
+  set_source_files_properties(unit/models/test_correspondence_kernels.cpp PROPERTIES
                               COMPILE_OPTIONS "${ICEPD_OPT}")
 endif()
 
@@ -31,7 +31,7 @@ endif()
 find_path(ICEPD_SIMDE_INCLUDE simde/x86/avx512.h)
 if(ICEPD_SIMDE_INCLUDE AND ICEPD_NATIVE)
   set(corr_src ${CMAKE_SOURCE_DIR}/src/models/correspondence)
-  add_executable(icepd_unit_simde unit/test_correspondence_kernels.cpp support/mpi_main.cpp
+  add_executable(icepd_unit_simde unit/models/test_correspondence_kernels.cpp support/mpi_main.cpp
                  ${corr_src}/kernels_scalar.cpp ${corr_src}/kernels_avx512.cpp ${corr_src}/laws.cpp)
   target_compile_definitions(icepd_unit_simde PRIVATE ICEPD_SIMD_EMULATE_AVX512)
   target_compile_options(icepd_unit_simde PRIVATE ${ICEPD_OPT} -Wno-psabi) # SIMDe's 512-bit types
@@ -43,7 +43,7 @@ endif()
 
 # MPI tests: one GoogleTest binary run on 1, 2 and 3 ranks; tests that compare across rank
 # counts live in tests/verification (scripts that run the icepd binary).
-file(GLOB MPI_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/mpi/*.cpp)
+file(GLOB_RECURSE MPI_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/mpi/*.cpp)
 if(MPI_SOURCES)
   add_executable(icepd_mpi ${MPI_SOURCES} ${CMAKE_CURRENT_SOURCE_DIR}/support/mpi_main.cpp)
   target_link_libraries(icepd_mpi PRIVATE icepd_app GTest::gtest)

@@ -126,7 +126,7 @@ struct StressLaw {
 const StressLaw& stress_law(StressMeasure measure);
 
 // Puts `law` in the row of `measure` until destroyed, so a test can run the real term and
-// passes on a law of its own (tests/unit/test_correspondence_law.cpp). Not thread-safe; the
+// passes on a law of its own (tests/unit/models/test_correspondence_law.cpp). Not thread-safe; the
 // row is read when a CorrespondenceTerm is constructed.
 class ScopedStressLaw {
 public:
