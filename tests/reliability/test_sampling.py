@@ -1,6 +1,6 @@
 """Output sampling is transparent: how often a run writes history rows and field snapshots does
 not change its trajectory, and a row whose energies come from the next step's force evaluation
-(the deferred sample, Solver::defer_sample) equals the row of an evaluation of its own.
+(the deferred sample, DeferredSample in src/run/deferred_sample.cpp) equals the row of an evaluation of its own.
 
 The scene fractures under contact (about 5 % of the bonds break in 400 steps), so a sample that
 evaluated the forces a second time at a sampled state, breaking bonds there once more before
