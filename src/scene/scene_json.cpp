@@ -89,7 +89,7 @@ std::string dump(const SceneJson& j, int indent = -1) {
 std::string value_text(const SceneJson& j) {
   if (j.is_string()) {
     const std::string quoted = dump(j); // JSON escapes, invalid UTF-8 replaced
-    std::string out(1, '\''); // built by appending: GCC 12 warns (-Wrestrict) on "'" + s
+    std::string out(1, '\'');           // built by appending: GCC 12 warns (-Wrestrict) on "'" + s
     out.append(quoted, 1, quoted.size() - 2);
     return out.append(1, '\'');
   }
