@@ -10,7 +10,9 @@
 #   mpirun -n N icepd run inputs/paper/ice-cylinder-v0750.yaml -o runs/v0750
 name: ice-cylinder-v0750
 description: "Paper Sec. 5.1: 1 m x 1 m x 0.06 m ice crushed by a 50 mm rigid pile at 750 mm/s"
-lattice: {spacing: 0.01, horizon_factor: 3}
+# family: exclusive is the paper's Eq. 4, |xi| < delta (92 bonds per interior point; the inclusive
+# default |xi| <= delta gives 122, docs/scene-format.md).
+lattice: {spacing: 0.01, horizon_factor: 3, family: exclusive}
 materials:
   ice:
     model: correspondence

@@ -111,7 +111,10 @@ long CellGrid::coord(double v, int axis) const {
 Families build_families(const Scene& scene, const PointCloud& cloud,
                         const std::vector<long>& rows) {
   const double delta = scene.horizon();
-  const double reach2 = delta * delta * (1.0 + 1e-9);
+  // Points at exactly delta are in (inclusive) or out (exclusive) whatever the rounding of the
+  // lattice positions: the tolerance is far above it and far below any other lattice distance.
+  const double reach2 =
+      delta * delta * (scene.family == FamilyRule::Inclusive ? 1.0 + 1e-9 : 1.0 - 1e-9);
   const CellGrid grid(cloud.position.data(), cloud.size, delta * (1.0 + 1e-8));
   Families fam;
   fam.offsets.reserve(rows.size() + 1);

@@ -127,7 +127,9 @@ bool same_value(const SceneJson& a, const SceneJson& b) {
 SceneJson scene_json(const Scene& sc) {
   SceneJson j = {{"name", sc.name}, {"description", sc.description}};
   if (sc.has_domain) j["domain"] = box(sc.domain_min, sc.domain_max);
-  j["lattice"] = {{"spacing", sc.spacing}, {"horizon_factor", sc.horizon_factor}};
+  j["lattice"] = {{"spacing", sc.spacing},
+                  {"horizon_factor", sc.horizon_factor},
+                  {"family", scene_word(sc.family)}};
   j["partition"] = scene_word(sc.partition);
   SceneJson materials = SceneJson::object();
   for (const Material& m : sc.materials) materials[m.name] = material_json(m);

@@ -41,6 +41,8 @@ const Choices<RegionKind> kRegions{
     {"all", RegionKind::All}, {"box", RegionKind::Box}, {"edges", RegionKind::Edges}};
 const Choices<int> kSides{{"xmin", XMin}, {"xmax", XMax}, {"ymin", YMin},
                           {"ymax", YMax}, {"zmin", ZMin}, {"zmax", ZMax}};
+const Choices<FamilyRule> kFamily{{"inclusive", FamilyRule::Inclusive},
+                                  {"exclusive", FamilyRule::Exclusive}};
 const Choices<PartitionMethod> kPartition{{"auto", PartitionMethod::Auto},
                                           {"points", PartitionMethod::Points},
                                           {"cells", PartitionMethod::Cells}};
@@ -276,12 +278,13 @@ void validate(const Ctx& ctx, const YAML::Node& root, Scene& sc) {
 
   {
     MapView l = top.map("lattice", "a map {spacing: dx, horizon_factor: m}");
-    l.allow({"spacing", "horizon_factor"});
+    l.allow({"spacing", "horizon_factor", "family"});
     sc.spacing = l.number("spacing", positive("m"));
     sc.horizon_factor = l.number_or(
         "horizon_factor", 3.0,
         {"a number >= 1 (the horizon, horizon_factor * spacing, must be at least one spacing)",
          [](double v) { return v >= 1; }});
+    sc.family = l.choice_or("family", FamilyRule::Inclusive, kFamily);
   }
   sc.partition = top.choice_or("partition", PartitionMethod::Auto, kPartition);
 
@@ -451,6 +454,9 @@ std::string scene_word(RegionKind v) {
 }
 std::string scene_word(PartitionMethod v) {
   return name_of(kPartition, v);
+}
+std::string scene_word(FamilyRule v) {
+  return name_of(kFamily, v);
 }
 std::string scene_word(RigidRepresentation v) {
   return name_of(kRepresentation, v);

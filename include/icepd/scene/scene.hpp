@@ -34,6 +34,10 @@ enum class RegionKind { Box, Edges, All };
 // Auto: the bond graph up to kBondGraphPartitionLimit points, the cell graph above
 // (docs/architecture.md, "Partitioning": where the crossover lies).
 enum class PartitionMethod { Auto, Points, Cells };
+// Which points at distance exactly delta are in a family: inclusive |xi| <= delta (LAMMPS PERI,
+// Peridigm), or exclusive |xi| < delta (the paper's Eq. 4). Either way with a relative
+// tolerance of 1e-9 on |xi|^2, so rounding of the lattice positions never decides.
+enum class FamilyRule { Inclusive, Exclusive };
 inline constexpr long kBondGraphPartitionLimit = 200000;
 enum class RigidRepresentation { Points, Analytic };
 
@@ -146,6 +150,7 @@ struct Scene {
   Vec3 domain_min{}, domain_max{};
   double spacing = 0.0;        // dx (m)
   double horizon_factor = 3.0; // delta / dx
+  FamilyRule family = FamilyRule::Inclusive;
   std::vector<Material> materials;
   std::vector<Body> bodies;
   std::vector<Boundary> boundaries;
@@ -177,6 +182,7 @@ std::string scene_word(ShapeKind v);
 std::string scene_word(BoundaryKind v);
 std::string scene_word(RegionKind v);
 std::string scene_word(PartitionMethod v);
+std::string scene_word(FamilyRule v);
 std::string scene_word(RigidRepresentation v);
 std::string axis_word(int axis);
 std::string side_word(int side);

@@ -12,10 +12,11 @@ using namespace icepd;
 namespace {
 
 // Neighbours of lattice point (i,j,k) in an nx*ny*nz lattice: integer offsets with
-// a^2+b^2+c^2 <= m^2 (m = delta/dx), inside the box. No cell list, no floating point.
-long lattice_family_size(long i, long j, long k, long nx, long ny, long nz, double m) {
+// a^2+b^2+c^2 <= m^2 (m = delta/dx; < m^2 when exclusive), inside the box. No cell list.
+long lattice_family_size(long i, long j, long k, long nx, long ny, long nz, double m,
+                         bool exclusive = false) {
   const long r = static_cast<long>(std::floor(m));
-  const double m2 = m * m + 1e-9;
+  const double m2 = exclusive ? m * m - 1e-9 : m * m + 1e-9;
   long count = 0;
   for (long c = -r; c <= r; ++c)
     for (long b = -r; b <= r; ++b)
@@ -54,6 +55,30 @@ TEST(Discretization, PlateFamilySizesMatchLatticeCount) {
   // An interior point of a full lattice has 122 neighbours within 3 dx.
   EXPECT_EQ(lattice_family_size(50, 50, 3, 100, 100, 100, 3.0), 122);
   EXPECT_EQ(static_cast<long>(fam.neighbors.size()), total);
+}
+
+TEST(Discretization, ExclusiveFamilyLeavesOutThePointsAtExactlyDelta) {
+  // lattice.family: exclusive is the paper's Eq. 4, |xi| < delta: at delta = 3 dx an interior
+  // point has 92 neighbours, the 30 at exactly 3 dx ((3,0,0) x 6 and (2,2,1) x 24) left out.
+  EXPECT_EQ(lattice_family_size(50, 50, 50, 100, 100, 100, 3.0, true), 92);
+  const std::string base = test_scenes::pmb_box(0.11, 0.11, 0.11, 0.01, 3.0, 1);
+  const Scene inclusive = parse_scene(base, "box");
+  const Scene exclusive = parse_scene(base, "box", {"lattice.family=exclusive"});
+  ASSERT_EQ(inclusive.family, FamilyRule::Inclusive); // the default
+  ASSERT_EQ(exclusive.family, FamilyRule::Exclusive);
+  const PointCloud cloud = discretize(exclusive);
+  ASSERT_EQ(cloud.size, 11 * 11 * 11);
+  std::vector<long> rows(static_cast<std::size_t>(cloud.size));
+  std::iota(rows.begin(), rows.end(), 0L);
+  const Families in = build_families(inclusive, cloud, rows);
+  const Families ex = build_families(exclusive, cloud, rows);
+  for (long id = 0; id < cloud.size; ++id) {
+    const long i = id % 11, j = (id / 11) % 11, k = id / 121;
+    ASSERT_EQ(in.size(id), lattice_family_size(i, j, k, 11, 11, 11, 3.0)) << "point " << id;
+    ASSERT_EQ(ex.size(id), lattice_family_size(i, j, k, 11, 11, 11, 3.0, true)) << "point " << id;
+  }
+  EXPECT_EQ(in.size(5 + 11 * 5 + 121 * 5), 122); // the centre point
+  EXPECT_EQ(ex.size(5 + 11 * 5 + 121 * 5), 92);
 }
 
 TEST(Discretization, FamiliesAreSymmetric) {
