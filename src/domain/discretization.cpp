@@ -108,13 +108,17 @@ long CellGrid::coord(double v, int axis) const {
   return std::clamp(c, 0L, dims_[axis] - 1);
 }
 
+// The tolerance is far above the rounding of lattice positions and far below the gap to any other
+// lattice distance.
+double family_reach2(const Scene& scene) {
+  const double delta = scene.horizon();
+  return delta * delta * (scene.family == FamilyRule::Inclusive ? 1.0 + 1e-9 : 1.0 - 1e-9);
+}
+
 Families build_families(const Scene& scene, const PointCloud& cloud,
                         const std::vector<long>& rows) {
   const double delta = scene.horizon();
-  // Points at exactly delta are in (inclusive) or out (exclusive) whatever the rounding of the
-  // lattice positions: the tolerance is far above it and far below any other lattice distance.
-  const double reach2 =
-      delta * delta * (scene.family == FamilyRule::Inclusive ? 1.0 + 1e-9 : 1.0 - 1e-9);
+  const double reach2 = family_reach2(scene);
   const CellGrid grid(cloud.position.data(), cloud.size, delta * (1.0 + 1e-8));
   Families fam;
   fam.offsets.reserve(rows.size() + 1);

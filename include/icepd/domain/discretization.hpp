@@ -37,6 +37,11 @@ struct Families {
 };
 Families build_families(const Scene& scene, const PointCloud& cloud, const std::vector<long>& rows);
 
+// The family rule: two points of one body are bonded when |xi|^2 <= family_reach2(scene).
+// delta^2 (1 + 1e-9) for lattice.family inclusive, delta^2 (1 - 1e-9) for exclusive, so the
+// rounding of lattice positions never decides whether a point at exactly delta is in.
+double family_reach2(const Scene& scene);
+
 // Uniform grid of cells of at least `cell` size over a set of points: cell lists for
 // neighbour and contact search.
 class CellGrid {

@@ -1,4 +1,4 @@
-// Solver: one run. It sets up the pieces (docs/architecture.md, "The run/ folder") and owns
+// Solver: one run. It sets up the pieces (docs/architecture.md, "One run") and owns
 // them: the Domain, the RunState ([u | v] and what turns forces into accelerations), the
 // Plan's terms and time step, the energy ledger, the force evaluation, the deferred sample and
 // the PETSc time stepper. run() drives them with the monitor, guard and checkpoints.

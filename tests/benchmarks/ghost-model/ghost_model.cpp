@@ -51,7 +51,7 @@ int main(int argc, char** argv) {
     const Scene scene = load_scene(path, overrides);
     const PointCloud cloud = discretize(scene);
     const double delta = scene.horizon();
-    const double reach2 = delta * delta * (1.0 + 1e-9); // build_families' rule
+    const double reach2 = family_reach2(scene);
     const CellGrid grid(cloud.position.data(), cloud.size, delta * (1.0 + 1e-8));
     std::printf("parts,points,method,ghost_max,ghost_mean,neighbours_max,boundary_mean,"
                 "owned_mean,imbalance\n");
