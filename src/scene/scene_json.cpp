@@ -42,6 +42,8 @@ SceneJson material_json(const Material& m) {
       failure[key] = value;
     }
     failure["broken_bonds"] = scene_word(m.failure.broken_bonds);
+    // Only with a dashpot, so the resolved scenes (and restart checks) of earlier runs stand.
+    if (m.failure.restitution != 1.0) failure["restitution"] = m.failure.restitution;
   }
   j["failure"] = failure;
   if (corr) {

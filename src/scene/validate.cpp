@@ -169,12 +169,19 @@ Material read_material(const Ctx& ctx, const std::string& name, const YAML::Node
   if (m.has("failure")) {
     MapView f = m.map("failure", "a map {type: none | critical_stretch | equivalent_strain, ...}");
     f.allow({"type", "critical_stretch", "critical_equivalent_strain", "fracture_energy",
-             "derived_critical_stretch", "derived_critical_equivalent_strain", "broken_bonds"});
+             "derived_critical_stretch", "derived_critical_equivalent_strain", "broken_bonds",
+             "restitution"});
     mat.failure.kind = f.choice("type", kFailure);
     if (mat.failure.kind == FailureKind::None)
       f.forbid("broken_bonds", "only valid with failure type critical_stretch or equivalent_strain "
                                "(type is none: no bond breaks)");
     mat.failure.broken_bonds = f.choice_or("broken_bonds", BrokenBonds::None, kBrokenBonds);
+    if (mat.failure.broken_bonds != BrokenBonds::Compression)
+      f.forbid("restitution", "only valid with broken_bonds: compression (a broken bond that "
+                              "does nothing has no collision to damp)");
+    mat.failure.restitution = f.number_or(
+        "restitution", 1.0,
+        NumRule{"a number with 0 < restitution <= 1", [](double v) { return v > 0 && v <= 1; }});
     if (mat.failure.kind == FailureKind::EquivalentStrain && !corr)
       ctx.fail(f.sub("type"), "failure type 'equivalent_strain' is only valid for model "
                               "correspondence (material '" +

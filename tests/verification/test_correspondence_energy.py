@@ -24,12 +24,14 @@ def balance_error(out_dir):
 class CorrespondenceEnergyThroughFracture(unittest.TestCase):
     SCENE = "correspondence-break.yaml"
     MIN_DAMAGE = 0.2  # damaged fraction at the end: real fracture, not a few bonds
+    SETS = ()  # extra --set overrides of every run
 
     @classmethod
     def setUpClass(cls):
         cls.tmp = icepd_run.tempdir()
         scene = icepd_run.scene_path("tests", "scenes", "verification", cls.SCENE)
         every = ["--set", "output.history_every=1", "--set", "output.fields_every=0"]
+        every += [a for s in cls.SETS for a in ("--set", s)]
         cls.broken, cls.intact = cls.tmp.name + "/broken", cls.tmp.name + "/intact"
         icepd_run.run(scene, cls.broken, args=every)
         icepd_run.run(scene, cls.intact,
@@ -55,7 +57,7 @@ class CorrespondenceEnergyThroughFracture(unittest.TestCase):
         # breaking), continue to 300 on 3 ranks, compare with the uninterrupted 1-rank run.
         scene = icepd_run.scene_path("tests", "scenes", "verification", self.SCENE)
         out = self.tmp.name + "/restarted"
-        common = ["--set", "output.fields_every=0", "--set",
+        common = [a for s in self.SETS for a in ("--set", s)] + ["--set", "output.fields_every=0", "--set",
                   "checkpoint={every_steps: 150, keep: 1}"]
         icepd_run.run(scene, out, ranks=2, args=[*common, "--set", "time.steps=150"])
         first = icepd_run.history(out)
@@ -77,6 +79,25 @@ class BondLevelEnergyThroughFracture(CorrespondenceEnergyThroughFracture):
     the bond average of W(F_b), and a break removes the bond's share and refits K^-1."""
     SCENE = "bond-level-break.yaml"
     MIN_DAMAGE = 0.1  # measured 0.129: no zero-energy motion inflates the damage here
+
+
+class BondLevelDampedEnergyThroughFracture(BondLevelEnergyThroughFracture):
+    """The same with a dashpot on the compressed broken bonds (failure.restitution = 0.3): its
+    work, integrated over the evaluation times, is booked as dissipation and must close the
+    balance as well, and must survive a restart on another rank count (its power sample)."""
+    SETS = ("materials.ice.failure.restitution=0.3",)
+
+    def test_dashpots_dissipate(self):
+        # Some broken bonds here close while they move, so the dashpots take energy out (this
+        # block breaks mostly in tension: measured 3.0e-4 of E(0)), never give it back, and are
+        # part of the dissipation the balance above closed with. No column without dashpots.
+        h = icepd_run.history(self.broken)
+        energy0 = h["kinetic_energy"][0] + h["strain_energy"][0]
+        dashpot = h["broken_bond_dashpot_dissipation"]
+        self.assertGreater(dashpot[-1], 1e-4 * energy0)
+        self.assertGreaterEqual(np.diff(dashpot).min(), 0.0)
+        self.assertLess(dashpot[-1], h["dissipated_energy"][-1] + 1e-12 * energy0)
+        self.assertNotIn("broken_bond_dashpot_dissipation", icepd_run.history(self.intact))
 
 
 if __name__ == "__main__":

@@ -60,6 +60,12 @@ class PartitionInvariance(unittest.TestCase):
         self.check_bitwise("bond-level-break.yaml", 300,
                            ("displacement", "velocity", "damage", "von_mises_stress"))
 
+    def test_bond_level_breaking_damped(self):
+        # Dashpots on the compressed broken bonds read the neighbours' velocities (an exchange).
+        self.check_bitwise("bond-level-break.yaml", 300,
+                           ("displacement", "velocity", "damage", "von_mises_stress"),
+                           sets=("materials.ice.failure.restitution=0.3",), ranks_list=(1, 2, 3))
+
     def test_correspondence_breaking_jittered(self):
         self.check_bitwise("correspondence-break.yaml", 300,
                            ("position", "displacement", "velocity", "damage",

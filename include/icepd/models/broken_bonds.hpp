@@ -7,11 +7,23 @@
 // energy 1/2 c s^2 |xi| V_i V_j per pair is stored energy); a bond that breaks while already
 // compressed starts with energy it did not have, which is booked as negative dissipation so the
 // balance stays closed. Per bond of the owned rows, in stored bond order: partition-invariant.
+//
+// With `failure.restitution: e` < 1, each compressed broken bond also carries a dashpot along
+// the deformed bond, F_i = eta (v_rel . n) n on its owner i (v_rel = v_j - v_i, n = Y / |Y|),
+// eta = 2 zeta sqrt(k m) with the pair spring k = c V_i V_j / |xi|, the pair's reduced mass
+// m = rho V_i V_j / (V_i + V_j) and zeta = -ln e / sqrt(pi^2 + ln^2 e): a head-on collision of
+// two points through one bond rebounds with e times its approach speed (the linear
+// spring-dashpot's coefficient of restitution). e is a measured property of colliding ice, not
+// a numerical knob (docs/models.md gives the published range). Ghost velocities come from one
+// extra exchange of v per evaluation (only when e < 1); the dashpots' work is booked as
+// dissipated energy, integrated over the evaluation times like the contact dashpots'.
 #pragma once
 
+#include "icepd/domain/ghost_field.hpp"
 #include "icepd/models/forces.hpp"
 
 #include <cstdint>
+#include <memory>
 #include <vector>
 
 namespace icepd {
@@ -29,6 +41,11 @@ public:
   void restore_checkpoint_state(const std::vector<double>& values) override;
   void on_restart(double time) override;
   double memory_bytes() const override;
+  // broken_bond_dashpot_dissipation (J, the dashpots' share of dissipated_energy), when damped.
+  std::vector<HistoryColumn> history_columns() const override;
+  void history_values(std::vector<double>& values) const override;
+  // zeta of the pair dashpot for restitution e (0 < e <= 1; 0 for e = 1).
+  static double damping_ratio_of_restitution(double e);
 
 private:
   Domain& d_;
@@ -37,7 +54,13 @@ private:
   double c_ = 0.0, density_ = 0.0;
   // Per bond: 1 once this term has seen it broken (a bond broken since is "new" this evaluation).
   std::vector<std::uint8_t> seen_broken_;
-  double dissipated_ = 0.0; // J, this rank: minus the energy of bonds that broke compressed
+  double dissipated_ = 0.0; // J, this rank: minus the energy of bonds that broke compressed,
+                            // plus the dashpots' work (integrated over evaluation times)
+  // Dashpot (restitution < 1): eta / V_i = damping_ V_j / sqrt(|xi| (V_i + V_j)).
+  double restitution_ = 1.0, zeta_ = 0.0, damping_ = 0.0;
+  std::unique_ptr<GhostField> velocity_; // owned + ghost v, only when damped
+  bool have_last_ = false;
+  double last_time_ = 0.0, last_dissipation_power_ = 0.0, dashpot_work_ = 0.0;
 };
 
 } // namespace icepd

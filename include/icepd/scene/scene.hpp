@@ -61,6 +61,9 @@ struct Failure {
   // G_c (J/m^2) when the scene gave fracture_energy instead of the critical value, which is then
   // derived from it (scene/fracture_energy.hpp); 0 when the critical value was given.
   double fracture_energy = 0.0;
+  // Coefficient of normal restitution e of a two-point collision through a compressed broken
+  // bond (broken_bonds: compression); 1 = the conservative spring, e < 1 adds a dashpot.
+  double restitution = 1.0;
 };
 
 struct Stabilization {
