@@ -2,6 +2,8 @@
 
 #include <algorithm>
 #include <cmath>
+#include <limits>
+#include <stdexcept>
 #include <string>
 
 namespace icepd {
@@ -169,6 +171,9 @@ PointCloud discretize(const Scene& scene) {
 }
 
 CellGrid::CellGrid(const double* positions, long count, double cell) {
+  if (count > std::numeric_limits<std::int32_t>::max())
+    throw std::length_error("cell list: " + std::to_string(count) +
+                            " points, more than a 32-bit point id holds");
   double lo[3] = {0, 0, 0}, hi[3] = {0, 0, 0};
   for (int a = 0; a < 3; ++a) {
     lo[a] = count > 0 ? positions[a] : 0.0;
@@ -180,29 +185,47 @@ CellGrid::CellGrid(const double* positions, long count, double cell) {
       hi[a] = std::max(hi[a], positions[3 * p + a]);
     }
   inv_cell_ = 1.0 / cell;
-  long total = 1;
+  // The bounding box only sizes the keys; no array has one entry per box cell.
+  double box_cells = 1.0;
   for (int a = 0; a < 3; ++a) {
     origin_[a] = lo[a];
-    dims_[a] = static_cast<long>(std::floor((hi[a] - lo[a]) * inv_cell_)) + 1;
-    total *= dims_[a];
+    const double n = std::floor((hi[a] - lo[a]) * inv_cell_) + 1.0;
+    box_cells *= n;
+    if (!(box_cells <= 0x1p62))
+      throw std::length_error("cell list: the points span " + std::to_string(hi[a] - lo[a]) +
+                              " m along axis " + std::to_string(a) + ", with cells of " +
+                              std::to_string(cell) + " m more than 2^62 cells in all");
+    dims_[a] = static_cast<std::int64_t>(n);
   }
-  std::vector<long> cell_of(static_cast<std::size_t>(count));
-  start_.assign(static_cast<std::size_t>(total + 1), 0);
+  struct Keyed {
+    std::uint64_t key;
+    std::int32_t id;
+  };
+  std::vector<Keyed> keyed(static_cast<std::size_t>(count));
   for (long p = 0; p < count; ++p) {
     const double* x = positions + 3 * p;
-    const long c = (coord(x[2], 2) * dims_[1] + coord(x[1], 1)) * dims_[0] + coord(x[0], 0);
-    cell_of[p] = c;
-    ++start_[c + 1];
+    const std::int64_t c = (coord(x[2], 2) * dims_[1] + coord(x[1], 1)) * dims_[0] + coord(x[0], 0);
+    keyed[static_cast<std::size_t>(p)] = {static_cast<std::uint64_t>(c),
+                                          static_cast<std::int32_t>(p)};
   }
-  for (long c = 0; c < total; ++c) start_[c + 1] += start_[c];
-  ids_.resize(static_cast<std::size_t>(count));
-  std::vector<long> fill(start_.begin(), start_.end() - 1);
-  for (long p = 0; p < count; ++p) ids_[fill[cell_of[p]]++] = p;
-}
-
-long CellGrid::coord(double v, int axis) const {
-  const long c = static_cast<long>(std::floor((v - origin_[axis]) * inv_cell_));
-  return std::clamp(c, 0L, dims_[axis] - 1);
+  // By cell, ids ascending within a cell (the order the dense grid had).
+  std::sort(keyed.begin(), keyed.end(), [](const Keyed& a, const Keyed& b) {
+    return a.key != b.key ? a.key < b.key : a.id < b.id;
+  });
+  std::size_t cells = 0;
+  for (std::size_t q = 0; q < keyed.size(); ++q)
+    cells += q == 0 || keyed[q].key != keyed[q - 1].key;
+  cell_key_.reserve(cells);
+  start_.reserve(cells + 1);
+  ids_.resize(keyed.size());
+  for (std::size_t q = 0; q < keyed.size(); ++q) {
+    if (q == 0 || keyed[q].key != keyed[q - 1].key) {
+      cell_key_.push_back(keyed[q].key);
+      start_.push_back(static_cast<std::int64_t>(q));
+    }
+    ids_[q] = keyed[q].id;
+  }
+  start_.push_back(static_cast<std::int64_t>(keyed.size()));
 }
 
 // The tolerance is far above the rounding of lattice positions and far below the gap to any other
@@ -216,7 +239,14 @@ Families build_families(const Scene& scene, const PointCloud& cloud,
                         const std::vector<long>& rows) {
   const double delta = scene.horizon();
   const double reach2 = family_reach2(scene);
-  const CellGrid grid(cloud.position.data(), cloud.size, delta * (1.0 + 1e-8));
+  const CellGrid grid = [&] {
+    try {
+      return CellGrid(cloud.position.data(), cloud.size, delta * (1.0 + 1e-8));
+    } catch (const std::length_error& e) {
+      scene.fail("bodies",
+                 std::string("expected bodies a cell list of the horizon can hold: ") + e.what());
+    }
+  }();
   Families fam;
   fam.offsets.reserve(rows.size() + 1);
   std::vector<long> found;

@@ -60,28 +60,48 @@ std::vector<int> partition_cell_graph(const Scene& scene, const PointCloud& clou
       lo[a] = std::min(lo[a], cloud.position[3 * p + a]);
       hi[a] = std::max(hi[a], cloud.position[3 * p + a]);
     }
+  // Cells are numbered (k dims_1 + j) dims_0 + i over the bounding box, but only occupied ones
+  // are stored (sorted keys): bodies far apart cost O(points), not O(box cells).
   long dims[3];
-  for (int a = 0; a < 3; ++a) dims[a] = static_cast<long>(std::floor((hi[a] - lo[a]) / cell)) + 1;
-  const long ncell = dims[0] * dims[1] * dims[2];
+  double box_cells = 1.0;
+  for (int a = 0; a < 3; ++a) {
+    const double n = std::floor((hi[a] - lo[a]) / cell) + 1.0;
+    box_cells *= n;
+    if (!(box_cells <= 0x1p62))
+      scene.fail("bodies", "expected bodies within 2^62 partition cells of " +
+                               std::to_string(cell) + " m, found a span of " +
+                               std::to_string(hi[a] - lo[a]) + " m along axis " +
+                               std::to_string(a));
+    dims[a] = static_cast<long>(n);
+  }
   std::vector<long> cell_of(static_cast<std::size_t>(cloud.size));
-  std::vector<idx_t> count(static_cast<std::size_t>(ncell), 0);
   for (long p = 0; p < cloud.size; ++p) {
     long c[3];
     for (int a = 0; a < 3; ++a)
       c[a] = std::min(dims[a] - 1,
                       static_cast<long>(std::floor((cloud.position[3 * p + a] - lo[a]) / cell)));
     cell_of[p] = (c[2] * dims[1] + c[1]) * dims[0] + c[0];
-    ++count[cell_of[p]];
   }
-  std::vector<long> vertex_of(static_cast<std::size_t>(ncell), -1);
-  std::vector<long> cell_ids;
-  for (long c = 0; c < ncell; ++c)
-    if (count[c] > 0) {
-      vertex_of[c] = static_cast<long>(cell_ids.size());
-      cell_ids.push_back(c);
-    }
+  std::vector<long> cell_ids(cell_of);
+  std::sort(cell_ids.begin(), cell_ids.end());
+  cell_ids.erase(std::unique(cell_ids.begin(), cell_ids.end()), cell_ids.end());
+  cell_ids.shrink_to_fit();
+  const auto vertex_of = [&](long c) -> long { // -1: no point in cell c
+    const auto it = std::lower_bound(cell_ids.begin(), cell_ids.end(), c);
+    return it != cell_ids.end() && *it == c ? static_cast<long>(it - cell_ids.begin()) : -1;
+  };
+  std::vector<long> vertex_of_point(static_cast<std::size_t>(cloud.size));
+  std::vector<idx_t> count(cell_ids.size(), 0);
+  for (long p = 0; p < cloud.size; ++p) {
+    vertex_of_point[p] = vertex_of(cell_of[p]);
+    ++count[vertex_of_point[p]];
+  }
+  std::vector<long>().swap(cell_of);
   std::vector<idx_t> xadj{0}, adjncy, vwgt;
-  for (long c : cell_ids) {
+  xadj.reserve(cell_ids.size() + 1);
+  vwgt.reserve(cell_ids.size());
+  for (std::size_t v = 0; v < cell_ids.size(); ++v) {
+    const long c = cell_ids[v];
     const long i = c % dims[0], j = (c / dims[0]) % dims[1], k = c / (dims[0] * dims[1]);
     for (long dk = -1; dk <= 1; ++dk)
       for (long dj = -1; dj <= 1; ++dj)
@@ -90,11 +110,11 @@ std::vector<int> partition_cell_graph(const Scene& scene, const PointCloud& clou
           if ((di == 0 && dj == 0 && dk == 0) || ii < 0 || jj < 0 || kk < 0 || ii >= dims[0] ||
               jj >= dims[1] || kk >= dims[2])
             continue;
-          const long v = vertex_of[(kk * dims[1] + jj) * dims[0] + ii];
-          if (v >= 0) adjncy.push_back(static_cast<idx_t>(v));
+          const long w = vertex_of((kk * dims[1] + jj) * dims[0] + ii);
+          if (w >= 0) adjncy.push_back(static_cast<idx_t>(w));
         }
     xadj.push_back(static_cast<idx_t>(adjncy.size()));
-    vwgt.push_back(count[c]);
+    vwgt.push_back(count[v]);
   }
   idx_t cut = 0;
   std::vector<int> cell_part(cell_ids.size(), 0);
@@ -106,7 +126,7 @@ std::vector<int> partition_cell_graph(const Scene& scene, const PointCloud& clou
   }
   stats.edge_cut = cut / 2;
   std::vector<int> owner(static_cast<std::size_t>(cloud.size));
-  for (long p = 0; p < cloud.size; ++p) owner[p] = cell_part[vertex_of[cell_of[p]]];
+  for (long p = 0; p < cloud.size; ++p) owner[p] = cell_part[vertex_of_point[p]];
   return owner;
 }
 

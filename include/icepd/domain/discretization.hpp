@@ -5,7 +5,9 @@
 
 #include "icepd/scene/scene.hpp"
 
+#include <algorithm>
 #include <array>
+#include <cmath>
 #include <cstdint>
 #include <vector>
 
@@ -75,33 +77,53 @@ Families build_families(const Scene& scene, const PointCloud& cloud, const std::
 // relative 5e-10, and every pair within it is found (cells of delta, tested against all pairs).
 double family_reach2(const Scene& scene);
 
-// Uniform grid of cells of at least `cell` size over a set of points: cell lists for
-// neighbour and contact search.
+// Cell list for neighbour and contact search: cubic cells of at least `cell` size, of which only
+// the occupied ones are stored (sorted by key), so two bodies far apart or a sparse scene cost
+// O(points), not O(bounding-box cells). Ids are indices into `positions`.
 class CellGrid {
 public:
+  // Throws std::length_error when the points span more than 2^62 cells (the key would not fit
+  // 64 bits) or count does not fit a 32-bit id.
   CellGrid(const double* positions, long count, double cell);
-  // Calls visit(id) for every point id stored in cells within `reach` cells of point p.
+  // Occupied cells: the only cells the grid stores.
+  long cell_count() const { return static_cast<long>(cell_key_.size()); }
+  // Calls visit(id) for every point id stored in cells within `reach` cells of point p (a
+  // superset of the points within reach * cell of p; callers test the distance).
   template <class F> void for_each_near(const double* p, int reach, F&& visit) const {
-    long c[3];
+    if (cell_key_.empty()) return;
+    std::int64_t c[3];
     for (int a = 0; a < 3; ++a) c[a] = coord(p[a], a);
-    for (long k = c[2] - reach; k <= c[2] + reach; ++k) {
+    const auto first = cell_key_.begin(), last = cell_key_.end();
+    for (std::int64_t k = c[2] - reach; k <= c[2] + reach; ++k) {
       if (k < 0 || k >= dims_[2]) continue;
-      for (long j = c[1] - reach; j <= c[1] + reach; ++j) {
+      for (std::int64_t j = c[1] - reach; j <= c[1] + reach; ++j) {
         if (j < 0 || j >= dims_[1]) continue;
-        for (long i = c[0] - reach; i <= c[0] + reach; ++i) {
-          if (i < 0 || i >= dims_[0]) continue;
-          const long cell = (k * dims_[1] + j) * dims_[0] + i;
-          for (long q = start_[cell]; q < start_[cell + 1]; ++q) visit(ids_[q]);
+        // The cells i - reach .. i + reach of row (j, k) have consecutive keys: one search.
+        const std::int64_t row = (k * dims_[1] + j) * dims_[0];
+        const auto lo = static_cast<std::uint64_t>(row + std::max<std::int64_t>(0, c[0] - reach));
+        const auto hi =
+            static_cast<std::uint64_t>(row + std::min<std::int64_t>(dims_[0] - 1, c[0] + reach));
+        for (auto it = std::lower_bound(first, last, lo); it != last && *it <= hi; ++it) {
+          const std::size_t cell = static_cast<std::size_t>(it - first);
+          for (std::int64_t q = start_[cell]; q < start_[cell + 1]; ++q) visit(ids_[q]);
         }
       }
     }
   }
 
 private:
-  long coord(double v, int axis) const;
+  std::int64_t coord(double v, int axis) const {
+    // Clamped in double first: a query far outside (or NaN) must not overflow the cast.
+    double c = std::floor((v - origin_[axis]) * inv_cell_);
+    if (!(c > 0.0)) c = 0.0;
+    const auto top = static_cast<double>(dims_[axis] - 1);
+    return static_cast<std::int64_t>(c < top ? c : top);
+  }
   double origin_[3]{}, inv_cell_ = 1.0;
-  long dims_[3]{1, 1, 1};
-  std::vector<long> start_, ids_;
+  std::int64_t dims_[3]{1, 1, 1};       // cells of the bounding box per axis (never allocated)
+  std::vector<std::uint64_t> cell_key_; // occupied cells, (k dims_1 + j) dims_0 + i, ascending
+  std::vector<std::int64_t> start_; // cell_count + 1: ids_ of cell c are [start_[c], start_[c+1])
+  std::vector<std::int32_t> ids_;   // point ids by cell, ascending within a cell
 };
 
 } // namespace icepd
