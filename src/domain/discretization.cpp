@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <cmath>
 #include <limits>
+#include <numeric>
 #include <stdexcept>
 #include <string>
 
@@ -204,8 +205,7 @@ CellGrid::CellGrid(const double* positions, long count, double cell) {
   std::vector<Keyed> keyed(static_cast<std::size_t>(count));
   for (long p = 0; p < count; ++p) {
     const double* x = positions + 3 * p;
-    const std::int64_t c = (coord(x[2], 2) * dims_[1] + coord(x[1], 1)) * dims_[0] + coord(x[0], 0);
-    keyed[static_cast<std::size_t>(p)] = {static_cast<std::uint64_t>(c),
+    keyed[static_cast<std::size_t>(p)] = {key_of(coord(x[0], 0), coord(x[1], 1), coord(x[2], 2)),
                                           static_cast<std::int32_t>(p)};
   }
   // By cell, ids ascending within a cell (the order the dense grid had).
@@ -247,25 +247,81 @@ Families build_families(const Scene& scene, const PointCloud& cloud,
                  std::string("expected bodies a cell list of the horizon can hold: ") + e.what());
     }
   }();
-  Families fam;
-  fam.offsets.reserve(rows.size() + 1);
-  std::vector<long> found;
-  for (long id : rows) {
-    found.clear();
-    const int b = cloud.body[id];
-    if (!scene.bodies[b].rigid) {
-      const double* xi = cloud.x(id);
-      grid.for_each_near(xi, 1, [&](long other) {
-        if (other == id || cloud.body[other] != b) return;
-        const double* xj = cloud.x(other);
-        const double d0 = xj[0] - xi[0], d1 = xj[1] - xi[1], d2 = xj[2] - xi[2];
-        if (d0 * d0 + d1 * d1 + d2 * d2 <= reach2) found.push_back(other);
-      });
-      std::sort(found.begin(), found.end());
+  // Rows grouped by cell: the candidates around a cell are gathered, sorted by scene id and laid
+  // out as plain arrays once for all the rows in it, so each family comes out sorted and the
+  // distance tests run over contiguous memory.
+  const auto cells = static_cast<std::size_t>(grid.cell_count());
+  const std::size_t n_rows = rows.size();
+  std::vector<std::int64_t> group_first(cells + 1, 0);
+  std::vector<std::int32_t> by_cell(n_rows); // row indices k, grouped by cell
+  {
+    std::vector<std::int32_t> row_cell(n_rows);
+    for (std::size_t k = 0; k < n_rows; ++k) {
+      row_cell[k] = static_cast<std::int32_t>(grid.cell_of(cloud.x(rows[k]))); // in the grid
+      ++group_first[static_cast<std::size_t>(row_cell[k]) + 1];
     }
-    fam.neighbors.insert(fam.neighbors.end(), found.begin(), found.end());
-    fam.offsets.push_back(static_cast<long>(fam.neighbors.size()));
+    std::partial_sum(group_first.begin(), group_first.end(), group_first.begin());
+    std::vector<std::int64_t> next(group_first.begin(), group_first.end() - 1);
+    for (std::size_t k = 0; k < n_rows; ++k)
+      by_cell[static_cast<std::size_t>(next[static_cast<std::size_t>(row_cell[k])]++)] =
+          static_cast<std::int32_t>(k);
   }
+  Families fam;
+  fam.offsets.assign(n_rows + 1, 0);
+  std::vector<std::int32_t> cand_id, picked;
+  std::vector<double> cand_x, cand_y, cand_z;
+  std::vector<int> cand_body;
+  // Pass 1 counts each family, pass 2 fills it at its offset: the same test, bit for bit (explicit
+  // FMAs, so no contraction the compiler picks per loop can make the passes disagree).
+  const auto pass = [&](bool fill) {
+    for (std::size_t c = 0; c < cells; ++c) {
+      if (group_first[c] == group_first[c + 1]) continue;
+      cand_id.clear();
+      grid.for_each_near_cell(static_cast<long>(c), 1,
+                              [&](std::int32_t q) { cand_id.push_back(q); });
+      std::sort(cand_id.begin(), cand_id.end());
+      const std::size_t m = cand_id.size();
+      cand_x.resize(m), cand_y.resize(m), cand_z.resize(m), cand_body.resize(m);
+      for (std::size_t q = 0; q < m; ++q) {
+        const double* xq = cloud.x(cand_id[q]);
+        cand_x[q] = xq[0], cand_y[q] = xq[1], cand_z[q] = xq[2];
+        cand_body[q] = cloud.body[static_cast<std::size_t>(cand_id[q])];
+      }
+      picked.resize(m + 1);
+      for (std::int64_t g = group_first[c]; g < group_first[c + 1]; ++g) {
+        const auto k = static_cast<std::size_t>(by_cell[static_cast<std::size_t>(g)]);
+        const long id = rows[k];
+        const int b = cloud.body[static_cast<std::size_t>(id)];
+        if (scene.bodies[static_cast<std::size_t>(b)].rigid) continue;
+        const double x0 = cloud.x(id)[0], x1 = cloud.x(id)[1], x2 = cloud.x(id)[2];
+        // Branch-free: *out is always written, out advances when the pair is a bond.
+        std::int32_t* out = picked.data();
+        long count = 0;
+        for (std::size_t q = 0; q < m; ++q) {
+          const double d0 = cand_x[q] - x0, d1 = cand_y[q] - x1, d2 = cand_z[q] - x2;
+          const bool bond = (std::fma(d2, d2, std::fma(d0, d0, d1 * d1)) <= reach2) &
+                            (cand_body[q] == b) & (cand_id[q] != id);
+          if (fill) {
+            *out = cand_id[q];
+            out += bond;
+          } else {
+            count += bond;
+          }
+        }
+        if (!fill) {
+          fam.offsets[k + 1] = count;
+          continue;
+        }
+        if (out - picked.data() != fam.size(static_cast<long>(k)))
+          throw std::logic_error("build_families: the fill pass found another family size");
+        std::copy(picked.data(), out, fam.neighbors.begin() + fam.offsets[k]);
+      }
+    }
+  };
+  pass(false);
+  std::partial_sum(fam.offsets.begin(), fam.offsets.end(), fam.offsets.begin());
+  fam.neighbors.resize(static_cast<std::size_t>(fam.offsets.back()));
+  pass(true);
   return fam;
 }
 

@@ -61,11 +61,11 @@ Domain::Domain(MPI_Comm comm_in, const Scene& scene, const PointCloud& cloud,
               "AOCreateBasic");
 
   // Families of owned points, then ghosts = members (and extra points) not owned here.
-  const Families fam = build_families(scene, cloud, owned);
+  Families fam = build_families(scene, cloud, owned);
   std::vector<std::int32_t> local_of(static_cast<std::size_t>(cloud.size), -1);
   for (long k = 0; k < n_owned; ++k) local_of[owned[k]] = static_cast<std::int32_t>(k);
   std::vector<long> ghosts;
-  for (long q : fam.neighbors)
+  for (const std::int32_t q : fam.neighbors)
     if (local_of[q] < 0) ghosts.push_back(q);
   for (long q : extra_ghosts)
     if (local_of[q] < 0) ghosts.push_back(q);
@@ -93,12 +93,12 @@ Domain::Domain(MPI_Comm comm_in, const Scene& scene, const PointCloud& cloud,
     volume[k] = cloud.volume[id];
   }
 
-  bond_offset.assign(fam.offsets.begin(), fam.offsets.end());
-  bond_neighbor.resize(fam.neighbors.size());
-  for (long i = 0; i < n_owned; ++i)
-    for (long b = bond_offset[i]; b < bond_offset[i + 1]; ++b)
-      bond_neighbor[b] = local_of[fam.neighbors[b]];
-  bond_intact.assign(fam.neighbors.size(), 1);
+  // The families' exact-size arrays become the bonds: scene ids rewritten in place to local
+  // indices (no second bond-sized array at set-up).
+  bond_offset = std::move(fam.offsets);
+  bond_neighbor = std::move(fam.neighbors);
+  for (std::int32_t& q : bond_neighbor) q = local_of[static_cast<std::size_t>(q)];
+  bond_intact.assign(bond_neighbor.size(), 1);
   build_bond_lengths();
 
   PetscInt nat_rows = PETSC_DECIDE, nat_global = static_cast<PetscInt>(n_global);

@@ -7,6 +7,7 @@
 #include <numeric>
 #include <stdexcept>
 #include <string>
+#include <type_traits>
 
 namespace icepd {
 
@@ -33,9 +34,13 @@ std::vector<int> partition_bond_graph(const Scene& scene, const PointCloud& clou
                                       PartitionStats& stats) {
   std::vector<long> all(static_cast<std::size_t>(cloud.size));
   std::iota(all.begin(), all.end(), 0L);
-  const Families fam = build_families(scene, cloud, all);
+  Families fam = build_families(scene, cloud, all);
   std::vector<idx_t> xadj(fam.offsets.begin(), fam.offsets.end());
-  std::vector<idx_t> adjncy(fam.neighbors.begin(), fam.neighbors.end());
+  std::vector<idx_t> adjncy;
+  if constexpr (std::is_same_v<idx_t, std::int32_t>) // METIS takes the families' own array
+    adjncy = std::move(fam.neighbors);
+  else
+    adjncy.assign(fam.neighbors.begin(), fam.neighbors.end());
   std::vector<idx_t> vwgt(static_cast<std::size_t>(cloud.size));
   for (long p = 0; p < cloud.size; ++p) vwgt[p] = static_cast<idx_t>(fam.size(p) + 1);
   idx_t cut = 0;

@@ -61,10 +61,11 @@ inline constexpr int kJitterAttempts = 64;
 // Families in CSR: neighbours of rows[k] are neighbors[offsets[k] .. offsets[k+1]), scene ids
 // sorted ascending. Bonds join points of the same deformable body with |xi| <= horizon (with a
 // relative tolerance of 1e-9 so lattice points at exactly delta are in, independent of rounding).
-// Rigid bodies have empty families.
+// Rigid bodies have empty families. Counted, then filled at exact size (no growth, no spare
+// capacity); scene ids in 4 bytes (a cloud holds fewer than 2^31 points, see CellGrid).
 struct Families {
   std::vector<long> offsets{0};
-  std::vector<long> neighbors;
+  std::vector<std::int32_t> neighbors;
   long rows() const { return static_cast<long>(offsets.size()) - 1; }
   long size(long k) const { return offsets[k + 1] - offsets[k]; }
 };
@@ -93,16 +94,37 @@ public:
     if (cell_key_.empty()) return;
     std::int64_t c[3];
     for (int a = 0; a < 3; ++a) c[a] = coord(p[a], a);
+    visit_block(c, reach, visit);
+  }
+  // The index in [0, cell_count()) of the occupied cell that holds p, or -1 if p's cell holds
+  // no point.
+  long cell_of(const double* p) const {
+    if (cell_key_.empty()) return -1;
+    const std::uint64_t key = key_of(coord(p[0], 0), coord(p[1], 1), coord(p[2], 2));
+    const auto it = std::lower_bound(cell_key_.begin(), cell_key_.end(), key);
+    return it != cell_key_.end() && *it == key ? static_cast<long>(it - cell_key_.begin()) : -1;
+  }
+  // Calls visit(id) for every point id in the cells within `reach` cells of occupied cell
+  // `cell` (0 <= cell < cell_count()): for_each_near of any point of that cell.
+  template <class F> void for_each_near_cell(long cell, int reach, F&& visit) const {
+    const std::uint64_t key = cell_key_[static_cast<std::size_t>(cell)];
+    const auto d0 = static_cast<std::uint64_t>(dims_[0]), d1 = static_cast<std::uint64_t>(dims_[1]);
+    const std::int64_t c[3] = {static_cast<std::int64_t>(key % d0),
+                               static_cast<std::int64_t>((key / d0) % d1),
+                               static_cast<std::int64_t>(key / (d0 * d1))};
+    visit_block(c, reach, visit);
+  }
+
+private:
+  template <class F> void visit_block(const std::int64_t* c, int reach, F& visit) const {
     const auto first = cell_key_.begin(), last = cell_key_.end();
     for (std::int64_t k = c[2] - reach; k <= c[2] + reach; ++k) {
       if (k < 0 || k >= dims_[2]) continue;
       for (std::int64_t j = c[1] - reach; j <= c[1] + reach; ++j) {
         if (j < 0 || j >= dims_[1]) continue;
         // The cells i - reach .. i + reach of row (j, k) have consecutive keys: one search.
-        const std::int64_t row = (k * dims_[1] + j) * dims_[0];
-        const auto lo = static_cast<std::uint64_t>(row + std::max<std::int64_t>(0, c[0] - reach));
-        const auto hi =
-            static_cast<std::uint64_t>(row + std::min<std::int64_t>(dims_[0] - 1, c[0] + reach));
+        const auto lo = key_of(std::max<std::int64_t>(0, c[0] - reach), j, k);
+        const auto hi = key_of(std::min<std::int64_t>(dims_[0] - 1, c[0] + reach), j, k);
         for (auto it = std::lower_bound(first, last, lo); it != last && *it <= hi; ++it) {
           const std::size_t cell = static_cast<std::size_t>(it - first);
           for (std::int64_t q = start_[cell]; q < start_[cell + 1]; ++q) visit(ids_[q]);
@@ -110,8 +132,9 @@ public:
       }
     }
   }
-
-private:
+  std::uint64_t key_of(std::int64_t i, std::int64_t j, std::int64_t k) const {
+    return static_cast<std::uint64_t>((k * dims_[1] + j) * dims_[0] + i);
+  }
   std::int64_t coord(double v, int axis) const {
     // Clamped in double first: a query far outside (or NaN) must not overflow the cast.
     double c = std::floor((v - origin_[axis]) * inv_cell_);
