@@ -22,6 +22,47 @@ std::uint64_t spread(std::uint64_t v) {
   return v;
 }
 
+// Distinct values over all ranks of comm, counted up to kLengthClasses + 1: an MPI_Allreduce
+// whose element is [count, up to kLengthClasses + 1 ascending values] and whose operation is
+// the union capped at that many (a union that reaches the cap is over the limit either way).
+constexpr int kSetSlots = static_cast<int>(kLengthClasses) + 2;
+
+void union_capped(void* in, void* inout, int* len, MPI_Datatype*) {
+  for (int e = 0; e < *len; ++e) {
+    const double* a = static_cast<const double*>(in) + e * kSetSlots;
+    double* c = static_cast<double*>(inout) + e * kSetSlots;
+    const auto na = static_cast<std::size_t>(a[0]), nc = static_cast<std::size_t>(c[0]);
+    double merged[kSetSlots - 1];
+    std::size_t n = 0, i = 0, j = 0;
+    while ((i < na || j < nc) && n < kLengthClasses + 1) {
+      if (j == nc || (i < na && a[1 + i] < c[1 + j]))
+        merged[n++] = a[1 + i++];
+      else if (i == na || c[1 + j] < a[1 + i])
+        merged[n++] = c[1 + j++];
+      else
+        merged[n++] = a[1 + i++], ++j;
+    }
+    c[0] = static_cast<double>(n);
+    std::copy_n(merged, n, c + 1);
+  }
+}
+
+std::size_t distinct_over_ranks(MPI_Comm comm, const std::vector<double>& ascending) {
+  std::vector<double> set(kSetSlots, 0.0), result(kSetSlots, 0.0);
+  const std::size_t n = std::min(ascending.size(), kLengthClasses + 1);
+  set[0] = static_cast<double>(n);
+  std::copy_n(ascending.begin(), n, set.begin() + 1);
+  MPI_Datatype type = MPI_DATATYPE_NULL;
+  MPI_Type_contiguous(kSetSlots, MPI_DOUBLE, &type);
+  MPI_Type_commit(&type);
+  MPI_Op op = MPI_OP_NULL;
+  MPI_Op_create(union_capped, 1, &op);
+  MPI_Allreduce(set.data(), result.data(), 1, type, op, comm);
+  MPI_Op_free(&op);
+  MPI_Type_free(&type);
+  return static_cast<std::size_t>(result[0]);
+}
+
 } // namespace
 
 Domain::Domain(MPI_Comm comm_in, const Scene& scene, const PointCloud& cloud,
@@ -99,7 +140,7 @@ Domain::Domain(MPI_Comm comm_in, const Scene& scene, const PointCloud& cloud,
   bond_neighbor = std::move(fam.neighbors);
   for (std::int32_t& q : bond_neighbor) q = local_of[static_cast<std::size_t>(q)];
   bond_intact.assign(bond_neighbor.size(), 1);
-  build_bond_lengths();
+  build_bond_lengths(scene);
 
   PetscInt nat_rows = PETSC_DECIDE, nat_global = static_cast<PetscInt>(n_global);
   petsc_check(PetscSplitOwnership(comm, &nat_rows, &nat_global), "PetscSplitOwnership");
@@ -118,36 +159,81 @@ double Domain::reference_length(long i, long b) const {
   return std::sqrt(std::fma(d2, d2, std::fma(d0, d0, d1 * d1)));
 }
 
-void Domain::build_bond_lengths() {
-  // Two passes computing the same lengths (no 8-byte-per-bond transient at set-up): collect the
-  // distinct values, giving up past 256, then index each bond into them.
+void Domain::build_bond_lengths(const Scene& scene) {
+  // This rank's distinct exact lengths, ascending, collected up to one past what classes hold.
   std::vector<double> table;
-  bool classed = true;
-  for (long i = 0; i < n_owned && classed; ++i)
+  for (long i = 0; i < n_owned && table.size() <= kLengthClasses; ++i)
     for (long b = bond_offset[i]; b < bond_offset[i + 1]; ++b) {
       const double len = reference_length(i, b);
       const auto at = std::lower_bound(table.begin(), table.end(), len);
       if (at != table.end() && *at == len) continue;
-      if (table.size() == 256) {
-        classed = false;
-        break;
-      }
       table.insert(at, len);
+      if (table.size() > kLengthClasses) break;
     }
   const auto nb = static_cast<std::size_t>(n_bonds());
-  if (!classed) {
-    bond_length_unclassed.resize(nb);
+  // Decided on the union over all ranks, so the lengths a bond gets never depend on the
+  // partition or the rank count.
+  if (distinct_over_ranks(comm, table) <= kLengthClasses) {
+    // The exact doubles, rounding variants included (bitwise what every version gave).
+    bond_length_class.assign(nb + 8, 0);
     for (long i = 0; i < n_owned; ++i)
       for (long b = bond_offset[i]; b < bond_offset[i + 1]; ++b)
-        bond_length_unclassed[b] = reference_length(i, b);
+        bond_length_class[b] = static_cast<std::uint8_t>(
+            std::lower_bound(table.begin(), table.end(), reference_length(i, b)) - table.begin());
+    length_table = std::move(table);
     return;
   }
-  bond_length_class.assign(nb + 8, 0);
+  std::vector<double>().swap(table);
+  // Too many rounding variants (a fine lattice, or bodies far from the origin): class bonds by
+  // their integer lattice offset (a, b, c), |xi| = sqrt(a^2 + b^2 + c^2) dx, if every bond on
+  // every rank is one. A jittered cloud is not: one exact double per bond, as before.
+  const double dx = scene.spacing;
+  std::vector<long> squares; // distinct a^2 + b^2 + c^2 of this rank, ascending
+  int lattice = scene.jitter == 0.0 ? 1 : 0;
+  for (long i = 0; i < n_owned && lattice; ++i)
+    for (long b = bond_offset[i]; b < bond_offset[i + 1]; ++b) {
+      const long n = lattice_offset_square(i, b, dx);
+      if (n < 0) {
+        lattice = 0;
+        break;
+      }
+      const auto at = std::lower_bound(squares.begin(), squares.end(), n);
+      if (at == squares.end() || *at != n) squares.insert(at, n);
+    }
+  MPI_Allreduce(MPI_IN_PLACE, &lattice, 1, MPI_INT, MPI_MIN, comm);
+  const auto offset_length = [dx](long n) { return std::sqrt(static_cast<double>(n)) * dx; };
+  if (lattice && squares.size() <= kLengthClasses) {
+    bond_length_class.assign(nb + 8, 0);
+    for (long i = 0; i < n_owned; ++i)
+      for (long b = bond_offset[i]; b < bond_offset[i + 1]; ++b)
+        bond_length_class[b] = static_cast<std::uint8_t>(
+            std::lower_bound(squares.begin(), squares.end(), lattice_offset_square(i, b, dx)) -
+            squares.begin());
+    length_table.reserve(squares.size());
+    for (long n : squares) length_table.push_back(offset_length(n));
+    return;
+  }
+  // Per bond: the offset lengths (a horizon past ~17 dx has over 256 offsets), else exact.
+  bond_length_unclassed.resize(nb);
   for (long i = 0; i < n_owned; ++i)
     for (long b = bond_offset[i]; b < bond_offset[i + 1]; ++b)
-      bond_length_class[b] = static_cast<std::uint8_t>(
-          std::lower_bound(table.begin(), table.end(), reference_length(i, b)) - table.begin());
-  length_table = std::move(table);
+      bond_length_unclassed[b] =
+          lattice ? offset_length(lattice_offset_square(i, b, dx)) : reference_length(i, b);
+}
+
+long Domain::lattice_offset_square(long i, long b, double dx) const {
+  const std::int32_t j = bond_neighbor[b];
+  long n = 0;
+  for (int a = 0; a < 3; ++a) {
+    const double d = x[3 * j + a] - x[3 * i + a];
+    const double steps = std::nearbyint(d / dx);
+    // Lattice positions differ by whole spacings up to rounding (1e-16 relative to the
+    // coordinates: far below 1e-6 dx for any body within 1e7 dx of the origin).
+    if (!(std::abs(d - steps * dx) <= 1e-6 * dx)) return -1;
+    const auto s = static_cast<long>(steps);
+    n += s * s;
+  }
+  return n;
 }
 
 double Domain::bytes_per_bond() const {

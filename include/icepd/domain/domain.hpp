@@ -19,6 +19,9 @@
 
 namespace icepd {
 
+// Distinct bond lengths a 1-byte class holds.
+inline constexpr std::size_t kLengthClasses = 256;
+
 class Domain {
 public:
   // Collective. extra_ghosts: scene ids every rank must hold as ghosts if not owned (the
@@ -48,11 +51,17 @@ public:
   std::vector<std::uint8_t> bond_intact;   // 1 = intact, 0 = broken (irreversible)
   long n_bonds() const { return static_cast<long>(bond_neighbor.size()); }
 
-  // Bond length |xi| (m), stored compactly: a lattice has few distinct |xi| (175 on the
-  // benchmark plate, rounding variants included), so each bond keeps a 1-byte class into
-  // length_table, which holds the exact doubles sqrt(dx^2 + dy^2 + dz^2) of the reference
-  // positions. A scene with more than 256 distinct lengths on a rank (an irregular point cloud)
-  // leaves bond_length_class empty and keeps one double per bond in bond_length_unclassed.
+  // Bond length |xi| (m), stored compactly in a 1-byte class per bond into length_table:
+  // - when all bonds of the scene (over every rank) have at most 256 distinct lengths (175 on the
+  //   benchmark plate at dx = 10 mm, rounding variants of min + (i + 1/2) dx included), the table
+  //   holds the exact doubles sqrt(dx^2 + dy^2 + dz^2) of the reference positions;
+  // - beyond that (dx <= 5 mm on the plate), bonds of a regular lattice are classed by their
+  //   integer lattice offset (a, b, c): the table holds sqrt(a^2 + b^2 + c^2) dx, which differs
+  //   from each variant's exact double only by the rounding of the positions (~1e-16 of the
+  //   coordinates; 8 classes at delta = 3 dx, 22 at 5 dx);
+  // - a jittered cloud (or over 256 offsets, a horizon past ~17 dx) leaves bond_length_class
+  //   empty and keeps one double per bond in bond_length_unclassed (exact, or the offset's).
+  // The choice depends only on the scene, never on the partition or the rank count.
   std::vector<std::uint8_t> bond_length_class; // n_bonds + 8: 8-byte vector loads stay inside
   std::vector<double> length_table;            // distinct lengths, ascending (empty: unclassed)
   std::vector<double> bond_length_unclassed;   // per bond, only when unclassed
@@ -99,7 +108,9 @@ public:
 
 private:
   double reference_length(long i, long b) const; // |x_j - x_i| of bond b of owned point i
-  void build_bond_lengths();
+  // a^2 + b^2 + c^2 of bond b's offset in lattice spacings, or -1 if it is no whole offset.
+  long lattice_offset_square(long i, long b, double dx) const;
+  void build_bond_lengths(const Scene& scene); // collective
 
   std::vector<PetscInt> ghost_petsc_;
   struct NaturalScatter {
