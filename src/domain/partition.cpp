@@ -45,7 +45,7 @@ std::vector<int> partition_bond_graph(const Scene& scene, const PointCloud& clou
   for (long p = 0; p < cloud.size; ++p) vwgt[p] = static_cast<idx_t>(fam.size(p) + 1);
   idx_t cut = 0;
   const std::vector<idx_t> part = metis_kway(xadj, adjncy, vwgt, nparts, &cut);
-  stats.edge_cut = cut / 2; // each cut bond is seen from both ends
+  stats.edge_cut = cut; // METIS counts each cut edge once (not once per end)
   std::vector<double> weight(static_cast<std::size_t>(nparts), 0.0);
   for (long p = 0; p < cloud.size; ++p) weight[part[p]] += static_cast<double>(vwgt[p]);
   const double mean = std::accumulate(weight.begin(), weight.end(), 0.0) / nparts;
@@ -129,7 +129,7 @@ std::vector<int> partition_cell_graph(const Scene& scene, const PointCloud& clou
   } else {
     for (std::size_t v = 0; v < cell_ids.size(); ++v) cell_part[v] = static_cast<int>(v);
   }
-  stats.edge_cut = cut / 2;
+  stats.edge_cut = cut;
   std::vector<int> owner(static_cast<std::size_t>(cloud.size));
   for (long p = 0; p < cloud.size; ++p) owner[p] = cell_part[vertex_of_point[p]];
   return owner;
