@@ -15,36 +15,48 @@ long cells_along(double length, double dx) {
   return std::max(1L, std::lround(length / dx));
 }
 
-void add_box(const Shape& s, double dx, std::vector<double>& out) {
+// The lattice sites of a box or a cylinder, in scene-id order: appended to *out, or only counted
+// when out is null (the same loops, so the count is exact and the cloud is allocated once).
+long add_box(const Shape& s, double dx, std::vector<double>* out) {
   long n[3];
   for (int a = 0; a < 3; ++a) n[a] = cells_along(s.max[a] - s.min[a], dx);
+  if (out == nullptr) return n[0] * n[1] * n[2];
   for (long k = 0; k < n[2]; ++k)
     for (long j = 0; j < n[1]; ++j)
       for (long i = 0; i < n[0]; ++i) {
-        out.push_back(s.min[0] + (static_cast<double>(i) + 0.5) * dx);
-        out.push_back(s.min[1] + (static_cast<double>(j) + 0.5) * dx);
-        out.push_back(s.min[2] + (static_cast<double>(k) + 0.5) * dx);
+        out->push_back(s.min[0] + (static_cast<double>(i) + 0.5) * dx);
+        out->push_back(s.min[1] + (static_cast<double>(j) + 0.5) * dx);
+        out->push_back(s.min[2] + (static_cast<double>(k) + 0.5) * dx);
       }
+  return n[0] * n[1] * n[2];
 }
 
-void add_cylinder(const Shape& s, double dx, std::vector<double>& out) {
+long add_cylinder(const Shape& s, double dx, std::vector<double>* out) {
   const int ax = s.axis, a1 = (ax + 1) % 3, a2 = (ax + 2) % 3;
   const long n_side = cells_along(2.0 * s.radius, dx);
   const long n_axis = cells_along(s.length, dx);
   const double half = 0.5 * static_cast<double>(n_side) * dx;
   const double r2 = s.radius * s.radius * (1.0 + 1e-9);
+  long sites = 0;
   for (long k = 0; k < n_axis; ++k)
     for (long j = 0; j < n_side; ++j)
       for (long i = 0; i < n_side; ++i) {
         const double d1 = -half + (static_cast<double>(i) + 0.5) * dx;
         const double d2 = -half + (static_cast<double>(j) + 0.5) * dx;
         if (d1 * d1 + d2 * d2 > r2) continue;
+        ++sites;
+        if (out == nullptr) continue;
         double p[3];
         p[ax] = s.base[ax] + (static_cast<double>(k) + 0.5) * dx;
         p[a1] = s.base[a1] + d1;
         p[a2] = s.base[a2] + d2;
-        out.insert(out.end(), p, p + 3);
+        out->insert(out->end(), p, p + 3);
       }
+  return sites;
+}
+
+long add_sites(const Shape& s, double dx, std::vector<double>* out) {
+  return s.kind == ShapeKind::Box ? add_box(s, dx, out) : add_cylinder(s, dx, out);
 }
 
 // Inside the shape, with the tolerance of the lattice's own radius test for cylinders.
@@ -138,14 +150,21 @@ PointCloud discretize(const Scene& scene) {
   PointCloud cloud;
   const double dx = scene.spacing;
   const double volume = dx * dx * dx;
+  // Counted first: every array is allocated once at its exact size (no growth, no spare
+  // capacity; the cloud is held by every rank).
+  long total = 0;
+  for (const Body& body : scene.bodies) total += add_sites(body.shape, dx, nullptr);
+  const auto n = static_cast<std::size_t>(total);
+  cloud.position.reserve(3 * n);
+  cloud.body.reserve(n);
+  cloud.volume.reserve(n);
+  cloud.body_first.reserve(scene.bodies.size() + 1);
+  cloud.lattice_box.reserve(scene.bodies.size());
   cloud.body_first.push_back(0);
   for (std::size_t b = 0; b < scene.bodies.size(); ++b) {
     const Body& body = scene.bodies[b];
     const std::size_t before = cloud.position.size();
-    if (body.shape.kind == ShapeKind::Box)
-      add_box(body.shape, dx, cloud.position);
-    else
-      add_cylinder(body.shape, dx, cloud.position);
+    add_sites(body.shape, dx, &cloud.position);
     const long added = static_cast<long>((cloud.position.size() - before) / 3);
     if (added == 0)
       scene.fail("bodies." + std::to_string(b) + ".shape",

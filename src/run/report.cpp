@@ -91,8 +91,7 @@ void Solver::report(std::ostream& out) const {
       << " MiB in total over " << ranks_ << (ranks_ == 1 ? " rank" : " ranks") << ", ~"
       << mem_max / 1048576.0 << " MiB on the largest rank (" << per_point << " B/point, "
       << per_bond << " B/bond on rank 0, and the terms' arrays); plus the point cloud every rank "
-      << "holds in full: " << 8.0 * 5 * static_cast<double>(cloud_.size) / 1048576.0
-      << " MiB per rank\n";
+      << "holds in full: " << cloud_.bytes() / 1048576.0 << " MiB per rank\n";
 }
 
 StepTiming Solver::measure_steps(double target_seconds, long max_steps) {

@@ -25,6 +25,14 @@ struct PointCloud {
   std::vector<std::array<double, 6>> lattice_box;
 
   const double* x(long id) const { return &position[3 * id]; }
+  // Bytes its arrays hold (capacity, what every rank pays): 36 per point (24 position, 4 body,
+  // 8 volume), discretize allocating each array once at its exact size.
+  double bytes() const {
+    return static_cast<double>(position.capacity() * sizeof(double) +
+                               body.capacity() * sizeof(int) + volume.capacity() * sizeof(double) +
+                               body_first.capacity() * sizeof(long) +
+                               lattice_box.capacity() * sizeof(std::array<double, 6>));
+  }
 };
 
 // Points at the centres of the lattice cells of size dx that fill each shape. Box: round(L/dx)

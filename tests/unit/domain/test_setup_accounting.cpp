@@ -1,5 +1,5 @@
 // What the set-up reports about itself is true (issue 15 side findings): the partition's edge
-// cut as METIS counts it.
+// cut as METIS counts it, the point cloud's bytes.
 #include "icepd/domain/discretization.hpp"
 #include "icepd/domain/domain.hpp"
 #include "icepd/domain/partition.hpp"
@@ -78,4 +78,26 @@ TEST(PartitionStats, CellGraphEdgeCutCountsEachCutAdjacencyOnce) {
         }
   ASSERT_GT(cut, 0);
   EXPECT_EQ(stats.edge_cut, cut);
+}
+
+TEST(PointCloudBytes, AllocatedOnceAtExactSize) {
+  // A box and a cylinder (whose sites are counted by the same loop that places them).
+  const Scene scene = parse_scene("name: cloud\nlattice: {spacing: 0.01}\n"
+                                  "materials:\n  ice: {model: pmb, density: 900, youngs_modulus: "
+                                  "1.2e8}\n"
+                                  "bodies:\n"
+                                  "  - {name: ice, material: ice, shape: {type: box, min: [0, 0, "
+                                  "0], max: [0.5, 0.3, 0.06]}}\n"
+                                  "  - {name: pile, rigid: true, shape: {type: cylinder, base: "
+                                  "[-0.03, 0.15, -0.01], axis: z, radius: 0.025, length: 0.08}}\n"
+                                  "time: {dt: 1e-6, steps: 1}\n",
+                                  "cloud");
+  const PointCloud cloud = discretize(scene);
+  ASSERT_EQ(cloud.size, 50 * 30 * 6 + 21 * 8);
+  const auto n = static_cast<std::size_t>(cloud.size);
+  EXPECT_EQ(cloud.position.capacity(), 3 * n);
+  EXPECT_EQ(cloud.body.capacity(), n);
+  EXPECT_EQ(cloud.volume.capacity(), n);
+  // What `icepd check` reports per rank: 24 + 4 + 8 B a point and the per-body entries.
+  EXPECT_EQ(cloud.bytes(), 36.0 * static_cast<double>(n) + 3 * sizeof(long) + 2 * 48);
 }
