@@ -4,8 +4,10 @@
 
 #include <algorithm>
 #include <cmath>
+#include <limits>
 #include <numeric>
 #include <stdexcept>
+#include <string>
 
 namespace icepd {
 
@@ -65,11 +67,23 @@ std::size_t distinct_over_ranks(MPI_Comm comm, const std::vector<double>& ascend
 
 } // namespace
 
+PetscInt petsc_size(long n, long bs, const char* what) {
+  constexpr auto max = static_cast<long>(std::numeric_limits<PetscInt>::max());
+  if (n < 0 || bs < 0 || (bs > 0 && n > max / bs))
+    throw InputError(std::string(what) + " needs " + std::to_string(bs) + " x " +
+                     std::to_string(n) + " entries, more than PETSc's PetscInt holds (" +
+                     std::to_string(max) +
+                     "); use a coarser lattice.spacing, or PETSc with 64-bit indices");
+  return static_cast<PetscInt>(n * bs);
+}
+
 Domain::Domain(MPI_Comm comm_in, const Scene& scene, const PointCloud& cloud,
                const std::vector<int>& owner, const std::vector<long>& extra_ghosts)
     : comm(comm_in), n_global(cloud.size) {
   MPI_Comm_rank(comm, &rank);
   MPI_Comm_size(comm, &ranks);
+  // Scene ids, PETSc point indices and every count below are at most n_global.
+  petsc_size(n_global, 1, "the point numbering");
 
   // Owned points in Morton order of their lattice cell (locality of the bond loop).
   double lo[3] = {0, 0, 0};
@@ -267,6 +281,7 @@ void Domain::damage(std::vector<double>& out) const {
 
 Vec Domain::make_global(int bs) const {
   Vec v = nullptr;
+  petsc_size(n_global, bs, "a vector of the points"); // the global size PETSc sums up
   petsc_check(VecCreateMPI(comm, static_cast<PetscInt>(bs * n_owned), PETSC_DECIDE, &v),
               "VecCreateMPI");
   petsc_check(VecSetBlockSize(v, bs), "VecSetBlockSize");
@@ -277,6 +292,7 @@ Domain::NaturalScatter& Domain::natural_scatter(int bs, Vec like) {
   auto it = natural_.find(bs);
   if (it != natural_.end()) return it->second;
   NaturalScatter ns;
+  petsc_size(n_global, bs, "a natural-order vector of the points");
   std::vector<PetscInt> rows(static_cast<std::size_t>(natural_rows));
   std::iota(rows.begin(), rows.end(), static_cast<PetscInt>(natural_first));
   std::vector<PetscInt> from(rows);

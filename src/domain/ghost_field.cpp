@@ -11,6 +11,7 @@ GhostField::GhostField(const Domain& domain, int width) : width_(width), rows_(d
   storage_.assign(static_cast<std::size_t>(rows_ * width_) + 8, 0.0);
   const auto misalign = reinterpret_cast<std::uintptr_t>(storage_.data()) % 64;
   data_ = storage_.data() + (misalign ? (64 - misalign) / sizeof(double) : 0);
+  petsc_size(domain.n_global, width_, "a ghosted vector of the points"); // PETSc's global size
   petsc_check(VecCreateGhostBlockWithArray(domain.comm, width_,
                                            static_cast<PetscInt>(width_ * domain.n_owned),
                                            PETSC_DECIDE, static_cast<PetscInt>(domain.n_ghost),

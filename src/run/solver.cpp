@@ -28,6 +28,9 @@ Solver::Solver(MPI_Comm comm, const Scene& scene) : comm_(comm), scene_(scene) {
   };
   plan_resources(scene_, comm_); // refuses a scene that cannot fit before allocating it
   cloud_ = discretize(scene_);
+  // The state vector X holds 6 values per point (RunState): refused, with the numbers, where a
+  // 32-bit PetscInt would wrap (the plan's estimate bounds the cloud; this is its exact size).
+  petsc_size(cloud_.size, 6, "the state vector (displacement and velocity of every point)");
   lap("discretize");
   const std::vector<int> owner = partition_points(comm_, scene_, cloud_, &partition_stats_);
   lap("partition");

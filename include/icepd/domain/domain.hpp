@@ -19,6 +19,11 @@
 
 namespace icepd {
 
+// n x bs as a PetscInt: the entries of a Vec (or the indices of an IS) with bs values for each
+// of n points. InputError with the numbers when that does not fit this PETSc's PetscInt (32 bits
+// unless PETSc was built with 64-bit indices, Debian petsc64-dev); `what` names the vector.
+PetscInt petsc_size(long n, long bs, const char* what);
+
 // Distinct bond lengths a 1-byte class holds.
 inline constexpr std::size_t kLengthClasses = 256;
 

@@ -1,5 +1,6 @@
 // What the set-up reports about itself is true (issue 15 side findings): the partition's edge
-// cut as METIS counts it, the point cloud's bytes.
+// cut as METIS counts it, the point cloud's bytes, and PETSc sizes refused where PetscInt would
+// wrap.
 #include "icepd/domain/discretization.hpp"
 #include "icepd/domain/domain.hpp"
 #include "icepd/domain/partition.hpp"
@@ -100,4 +101,23 @@ TEST(PointCloudBytes, AllocatedOnceAtExactSize) {
   EXPECT_EQ(cloud.volume.capacity(), n);
   // What `icepd check` reports per rank: 24 + 4 + 8 B a point and the per-body entries.
   EXPECT_EQ(cloud.bytes(), 36.0 * static_cast<double>(n) + 3 * sizeof(long) + 2 * 48);
+}
+
+TEST(PetscSize, RefusedWithTheNumbersWherePetscIntWouldWrap) {
+  EXPECT_EQ(petsc_size(1000, 6, "X"), 6000);
+  EXPECT_EQ(petsc_size(0, 6, "X"), 0);
+  const long max = static_cast<long>(std::numeric_limits<PetscInt>::max());
+  EXPECT_EQ(petsc_size(max, 1, "X"), static_cast<PetscInt>(max));
+  const long too_many = max / 6 + 1; // 357,913,942 points with a 32-bit PetscInt
+  try {
+    petsc_size(too_many, 6, "the state vector");
+    FAIL() << "6 x " << too_many << " fits no PetscInt of " << sizeof(PetscInt) << " bytes";
+  } catch (const InputError& e) {
+    const std::string what = e.what();
+    EXPECT_NE(what.find("the state vector needs 6 x " + std::to_string(too_many)),
+              std::string::npos)
+        << what;
+    EXPECT_NE(what.find(std::to_string(max)), std::string::npos) << what;
+  }
+  EXPECT_THROW(petsc_size(-1, 6, "X"), InputError);
 }
