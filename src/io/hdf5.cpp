@@ -1,5 +1,8 @@
 #include "icepd/io/hdf5.hpp"
 
+#include "icepd/core/collective.hpp"
+#include "icepd/core/fault.hpp"
+
 #include <algorithm>
 #include <cstddef>
 #include <stdexcept>
@@ -8,7 +11,10 @@ namespace icepd::h5 {
 
 struct FileState {
   std::string path;
-  Handle dxpl; // collective transfers; invalid (H5P_DEFAULT) for a serial file
+  Handle dxpl;                   // collective transfers; invalid (H5P_DEFAULT) for a serial file
+  MPI_Comm comm = MPI_COMM_NULL; // a collective file's communicator (not owned)
+  int rank = 0;
+  mutable long collective_calls = 0; // collective transfers prepared (the test hook counts)
   hid_t transfer() const { return dxpl.valid() ? dxpl.get() : H5P_DEFAULT; }
 };
 
@@ -253,17 +259,51 @@ std::pair<Handle, Handle> row_selection(const Node& dset, long first, long count
   return {std::move(fspace), std::move(mspace)};
 }
 
+// On a collective file, every rank agrees that its local preparation of a collective call
+// (the selection, a property list) succeeded before any rank enters the call: a rank that
+// failed alone would otherwise leave the others waiting inside HDF5's MPI-IO, where only the
+// failure watchdog can end them (with MPI_Abort). The cost is one MPI_Iallreduce of an int
+// per collective transfer. Serial files rethrow the local failure. Throws CollectiveError
+// (the same on every rank) naming the failing rank.
+void agree_before_collective(const FileState& state, const std::string& local_error) {
+  if (state.comm == MPI_COMM_NULL) {
+    if (!local_error.empty()) throw std::runtime_error(local_error);
+    return;
+  }
+  throw_if_failed(state.comm, local_error);
+}
+
+// row_selection, agreed before the collective transfer it prepares. Test hook
+// (docs/reliability.md): ICEPD_TEST_FAULT=h5-prepare:RANK:N fails rank RANK's N-th collective
+// transfer of an open file (counted per file) before the call.
+std::pair<Handle, Handle> agreed_row_selection(const Node& dset, const FileState& state, long first,
+                                               long count) {
+  std::pair<Handle, Handle> selection;
+  std::string error;
+  try {
+    selection = row_selection(dset, first, count);
+    if (state.comm != MPI_COMM_NULL &&
+        fault_due("h5-prepare", state.rank, ++state.collective_calls))
+      throw std::runtime_error("icepd: HDF5 could not select rows of '" + dset.path() + "' in '" +
+                               state.path + "' (injected: ICEPD_TEST_FAULT=h5-prepare)");
+  } catch (const std::exception& e) {
+    error = e.what();
+  }
+  agree_before_collective(state, error);
+  return selection;
+}
+
 } // namespace
 
 void Node::write_rows(hid_t mem_type, long first, long count, const void* data) const {
-  auto [fspace, mspace] = row_selection(*this, first, count);
+  auto [fspace, mspace] = agreed_row_selection(*this, *state_, first, count);
   static const double dummy[3] = {0.0, 0.0, 0.0};
   const void* buf = count > 0 && data != nullptr ? data : static_cast<const void*>(dummy);
   check(H5Dwrite(id(), mem_type, mspace.get(), fspace.get(), state_->transfer(), buf), "write");
 }
 
 void Node::read_rows(hid_t mem_type, long first, long count, void* data) const {
-  auto [fspace, mspace] = row_selection(*this, first, count);
+  auto [fspace, mspace] = agreed_row_selection(*this, *state_, first, count);
   double dummy[3] = {0.0, 0.0, 0.0};
   void* buf = count > 0 && data != nullptr ? data : static_cast<void*>(dummy);
   check(H5Dread(id(), mem_type, mspace.get(), fspace.get(), state_->transfer(), buf), "read");
@@ -370,7 +410,7 @@ ICEPD_H5_ATTRIBUTE(std::vector<double>)
 // Files
 
 File File::open_with(const std::string& path, Access access, hid_t fapl, Handle dxpl,
-                     const std::string& not_openable) {
+                     const std::string& not_openable, MPI_Comm comm) {
   quiet();
   hid_t id = -1;
   const bool create = access == Access::create_exclusive || access == Access::create_truncate;
@@ -399,6 +439,8 @@ File File::open_with(const std::string& path, Access access, hid_t fapl, Handle 
   auto state = std::make_shared<FileState>();
   state->path = path;
   state->dxpl = std::move(dxpl);
+  state->comm = comm;
+  if (comm != MPI_COMM_NULL) MPI_Comm_rank(comm, &state->rank);
   return File(Handle(id, H5Fclose), std::move(state));
 }
 
@@ -422,7 +464,7 @@ File File::open_collective(MPI_Comm comm, const std::string& path, Access access
   Handle dxpl = property_list(H5P_DATASET_XFER);
   h5::check(H5Pset_dxpl_mpio(dxpl.get(), H5FD_MPIO_COLLECTIVE), path, "/",
             "set collective transfers for");
-  return open_with(path, access, fapl.get(), std::move(dxpl), not_openable);
+  return open_with(path, access, fapl.get(), std::move(dxpl), not_openable, comm);
 }
 
 void File::flush() const {

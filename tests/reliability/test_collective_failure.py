@@ -4,7 +4,7 @@ complete checkpoint stays valid and restarts bitwise (docs/reliability.md, "Coll
 failure"). Faults are injected with the test hook ICEPD_TEST_FAULT=SITE:RANK:N (rhs: the N-th
 force evaluation; write: the checkpoint of step N, inside its collective write; rhs-early: the
 N-th force evaluation before its ghost exchange, so the other ranks wait where the failing one
-never comes), or are real: a full tmpfs as the output directory, bad PETSc options."""
+never comes; h5-prepare: the N-th collective HDF5 transfer, before the call), or are real: a full tmpfs as the output directory, bad PETSc options."""
 import os
 import shutil
 import subprocess
@@ -127,6 +127,35 @@ class CollectiveFailureTest(unittest.TestCase):
         self.assertIn("rank 1: force evaluation 40 failed", lines[0])
         self.assertIn("did not reach the error check within 2 s", lines[0])
         self.assertLess(took, QUICK, text)
+
+    def test_failure_before_a_collective_hdf5_transfer_is_agreed_not_aborted(self):
+        # h5-prepare: one rank's preparation of a collective H5Dwrite/H5Dread fails before
+        # the call. The ranks agree on it first, so the others are never left inside HDF5's
+        # MPI-IO: one line within seconds, no watchdog, no abort banner.
+        env = {"ICEPD_FAILURE_TIMEOUT": "30"}
+        for rank in (0, 1):
+            with self.subTest(rank=rank, where="fields.h5 /position, the first write"):
+                out = os.path.join(self.tmp, "h5-prepare-%d" % rank)
+                text, took = self.failing_run(
+                    out, env=dict(env, ICEPD_TEST_FAULT="h5-prepare:%d:1" % rank))
+                line = ir.error_lines(text)[0]
+                self.assertIn("rank %d of 2" % rank, line)
+                self.assertIn("/position", line)
+                self.assertIn("fields.h5", line)
+                self.assertNotIn("did not reach the error check", line)
+                self.assertLess(took, 25, text)  # not the 30 s watchdog
+        # The checkpoint's collective read on restart: refused before anything is written.
+        out = os.path.join(self.tmp, "h5-prepare-restart")
+        shutil.copytree(self.ref, out)
+        before = ir.tree_hashes(out)
+        text, took = self.failing_run(
+            out, env=dict(env, ICEPD_TEST_FAULT="h5-prepare:1:1"),
+            args=["--restart", os.path.join(out, "checkpoint-00000250.h5")], want_rc=2)
+        line = ir.error_lines(text)[0]
+        self.assertIn("rank 1 of 2", line)
+        self.assertIn("checkpoint-00000250.h5", line)
+        self.assertLess(took, 25, text)
+        self.assertEqual(ir.tree_hashes(out), before)
 
     def test_bad_petsc_options_are_one_input_error(self):
         cases = ((["-ts_type", "nosuch"], "nosuch"),

@@ -106,7 +106,8 @@ public:
   std::vector<hsize_t> dims() const;
   void set_extent(const std::vector<hsize_t>& dims) const;
   // Rows [first, first + count). On a collective file every rank calls (count may be 0) and
-  // the transfer is collective.
+  // the transfer is collective; the ranks first agree that each prepared its part (a rank's
+  // local failure is thrown on every rank as one CollectiveError, none enters the transfer).
   void write_rows(hid_t mem_type, long first, long count, const void* data) const;
   void read_rows(hid_t mem_type, long first, long count, void* data) const;
 
@@ -149,7 +150,7 @@ private:
   File(Handle handle, std::shared_ptr<const FileState> state)
       : Node(std::move(handle), std::move(state), "/") {}
   static File open_with(const std::string& path, Access access, hid_t fapl, Handle dxpl,
-                        const std::string& not_openable);
+                        const std::string& not_openable, MPI_Comm comm = MPI_COMM_NULL);
 };
 
 } // namespace icepd::h5
