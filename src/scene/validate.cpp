@@ -455,7 +455,17 @@ void validate(const Ctx& ctx, const YAML::Node& root, Scene& sc) {
     c.allow({"enabled", "stiffness_factor", "radius_factor", "damping_ratio"});
     sc.contact.enabled = c.boolean_or("enabled", any_rigid);
     sc.contact.stiffness_factor = c.number_or("stiffness_factor", 5.0, positive());
-    sc.contact.radius_factor = c.number_or("radius_factor", 0.5, positive());
+    // The contact reach 2 r_sh = 2 radius_factor dx is a penalty layer at the lattice scale
+    // (the paper's 0.5 gives one dx); past the horizon ice would feel the structure from
+    // farther than it feels other ice, and the pair search and the contact's stable-step count
+    // grow as (reach / dx)^3 (1e6 never finished its set-up): at most horizon_factor / 2.
+    const double reach_limit = 0.5 * sc.horizon_factor;
+    sc.contact.radius_factor = c.number_or(
+        "radius_factor", 0.5,
+        {"a positive number <= " + num_text(reach_limit) +
+             " (half of lattice.horizon_factor = " + num_text(sc.horizon_factor) +
+             ": the contact reach 2 * radius_factor * spacing must not exceed the horizon)",
+         [reach_limit](double v) { return v > 0 && v <= reach_limit; }});
     sc.contact.damping_ratio = c.number_or("damping_ratio", 0.0, non_negative());
   }
 
