@@ -15,7 +15,11 @@
 #include <mpi.h>
 #include <petscsys.h>
 
+#include <sys/stat.h>
+#include <unistd.h>
+
 #include <cctype>
+#include <cerrno>
 #include <cstdio>
 #include <cstdlib>
 #include <cstring>
@@ -107,8 +111,13 @@ std::string check_help() {
                      "\n"
                      "options:\n") +
          kSetHelp + kStrictHelp + "  -h, --help             this text\n" +
-         "  -o, --overwrite, --restart, --quiet: accepted and ignored, so a run's command line\n"
-         "                         with run replaced by check checks it\n\n" +
+         "  --restart FILE|latest  check the restart as run would (the checkpoint against the\n"
+         "                         scene, its checksums, the output directory's history.h5 and\n"
+         "                         fields.h5), print where it would resume; estimate the steps "
+         "left\n"
+         "  -o DIR                 the output directory --restart looks in (default out/<name>)\n"
+         "  --overwrite, --quiet: accepted and ignored, so a run's command line with run\n"
+         "                         replaced by check checks it\n\n" +
          kPetscHelp + "\n" + kExitCodes;
 }
 
@@ -235,6 +244,37 @@ int launcher_rank() {
   return 0;
 }
 
+// The files PETSc would read for -options_file / -options_file_yaml (on the command line or in
+// PETSC_OPTIONS), checked before PetscInitialize: PETSc refuses a missing one inside its own
+// initialization, on every rank, with its error block and exit 1. Returns the problem of the
+// first bad one as an input error ("" = none): missing, not a regular file, or unreadable.
+std::string options_file_problem(const std::vector<char*>& petsc_argv) {
+  std::vector<std::string> words;
+  for (const char* w : petsc_argv)
+    if (w) words.emplace_back(w);
+  if (const char* env = std::getenv("PETSC_OPTIONS"); env && *env) {
+    std::istringstream in(env);
+    for (std::string w; in >> w;) words.push_back(w);
+  }
+  for (std::size_t k = 1; k < words.size(); ++k) {
+    const std::string& option = words[k];
+    if (option != "-options_file" && option != "-options_file_yaml") continue;
+    if (k + 1 >= words.size() || words[k + 1].empty() || words[k + 1][0] == '-')
+      return "PETSc option " + option + " expects a file";
+    const std::string& path = words[k + 1];
+    struct stat st {};
+    if (::stat(path.c_str(), &st) != 0)
+      return "PETSc option " + option + " '" + path + "': " + std::strerror(errno);
+    if (!S_ISREG(st.st_mode))
+      return "PETSc option " + option + " '" + path +
+             "': " + (S_ISDIR(st.st_mode) ? "is a directory" : "is not a regular file") +
+             ", expected an options file";
+    if (::access(path.c_str(), R_OK) != 0)
+      return "PETSc option " + option + " '" + path + "': cannot be read: " + std::strerror(errno);
+  }
+  return "";
+}
+
 // One prefix per line: messages from below may carry their own "icepd: " (or "error: ").
 std::string without_prefix(std::string message) {
   for (bool again = true; again;) {
@@ -351,6 +391,11 @@ int main_entry(int argc, char** argv) {
       return kExitInputError;
     }
   }
+  // Before MPI starts, so printed once per job (the launcher rank) and nothing is touched.
+  if (const std::string bad = options_file_problem(args.petsc); !bad.empty()) {
+    if (launcher_rank() == 0) print_error(bad);
+    return kExitInputError;
+  }
   int pargc = static_cast<int>(args.petsc.size()) - 1;
   char** pargv = args.petsc.data();
   if (PetscInitialize(&pargc, &pargv, nullptr, nullptr) != 0) return kExitFailure;
@@ -361,8 +406,10 @@ int main_entry(int argc, char** argv) {
   try {
     const Scene scene = load_scene(args.scene, args.overrides);
     const std::string output_dir = args.output.empty() ? "out/" + scene.name : args.output;
-    std::string restart_file;    // --restart's checkpoint ('latest' resolved in output_dir)
-    if (args.command == "run") { // refused before the set-up, which can take minutes
+    std::string restart_file; // --restart's checkpoint ('latest' resolved in output_dir)
+    // Refused before the set-up, which can take minutes. check honours --restart (and only
+    // looks), so its other output-directory options stay ignored.
+    if (args.command == "run" || !args.restart.empty()) {
       if (!args.restart.empty())
         restart_file = resolve_restart(PETSC_COMM_WORLD, args.restart, output_dir);
       refuse_output_dir_early(PETSC_COMM_WORLD, output_dir, args.overwrite, !args.restart.empty());
@@ -376,6 +423,10 @@ int main_entry(int argc, char** argv) {
       report << "estimate     see the progress lines' ETA\n";
     if (rank == 0 && (args.command == "check" || !args.quiet))
       std::cout << report.str() << std::flush;
+    if (args.command == "check" && !restart_file.empty()) {
+      const std::string line = solver.check_restart(output_dir, restart_file);
+      if (rank == 0) std::cout << line << std::flush;
+    }
     if (args.command == "check") { // measured after the Plan is out: this takes a moment
       std::ostringstream estimate;
       solver.report_estimate(estimate, solver.measure_steps());

@@ -353,6 +353,37 @@ std::string restart_history_problem(const CheckpointInfo& info, const std::strin
   return "";
 }
 
+std::string restart_fields_problem(const std::string& dir, long points) {
+  const std::string path = (std::filesystem::path(dir) / "fields.h5").string();
+  try {
+    if (!std::filesystem::exists(path)) return ""; // reported by prepare_output_dir
+    // What FieldWriter's append mode reads, read-only: the file, /position's shape and every
+    // snapshot's metadata, so a damaged file is refused before anything is opened for writing.
+    const h5::File f = h5::File::open(path, h5::Access::read_only);
+    if (!f.exists("position"))
+      return "icepd: '" + path +
+             "' has no /position dataset: not the fields.h5 of an icepd run (restart refused; "
+             "nothing was changed)";
+    const auto dims = f.open_dataset("position").dims();
+    if (dims.size() != 2 || static_cast<long>(dims[0]) != points || dims[1] != 3)
+      return "icepd: '" + path + "': /position has " +
+             (dims.empty() ? std::string("no rows") : std::to_string(dims[0]) + " rows") +
+             ", this scene has " + std::to_string(points) +
+             " points (restart refused; nothing was changed)";
+    for (const std::string& name : f.links()) {
+      if (name.rfind("step_", 0) != 0) continue;
+      const h5::Node group = f.open_group(name);
+      (void)group.read_attribute<std::int64_t>("step");
+      (void)group.read_attribute<double>("time");
+      for (const std::string& field : group.links())
+        if (const h5::Node dset = group.try_open_dataset(field); dset.valid()) (void)dset.dims();
+    }
+  } catch (const std::exception& e) {
+    return std::string(e.what()) + " (restart refused; nothing was changed)";
+  }
+  return "";
+}
+
 void restart_history(MPI_Comm comm, const CheckpointInfo& info, HistoryWriter& history) {
   const std::string& path = info.path;
   int rank = 0;

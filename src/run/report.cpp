@@ -101,6 +101,12 @@ StepTiming Solver::measure_steps(double target_seconds, long max_steps) {
     timing.failure = "the scene plans 0 steps";
     return timing;
   }
+  timing.remaining_steps = time_step_.planned_steps - stepper_->step();
+  if (timing.remaining_steps <= 0) {
+    timing.failure = "the checkpoint is at step " + std::to_string(stepper_->step()) +
+                     ", the scene's last planned step: no step left";
+    return timing;
+  }
   // The run's per-step monitor without outputs or progress lines: the guard's check is part
   // of what every step of a run costs.
   RunMonitor mon(monitor_target(), true);
@@ -152,7 +158,7 @@ void Solver::report_estimate(std::ostream& out, const StepTiming& timing) const 
     out << "estimate     not measured: " << timing.failure << "\n";
     return;
   }
-  const double total = timing.seconds_per_step * static_cast<double>(time_step_.planned_steps);
+  const double total = timing.seconds_per_step * static_cast<double>(timing.remaining_steps);
   std::ostringstream per_step;
   per_step << std::setprecision(3);
   if (timing.seconds_per_step < 0.9995)

@@ -13,6 +13,7 @@
 #include "icepd/run/solver.hpp"
 #include "icepd/run/stability.hpp"
 
+#include <cstdio>
 #include <filesystem>
 #include <system_error>
 
@@ -37,7 +38,11 @@ void Solver::open_outputs(RunMonitor& mon, const RunOptions& options) {
       restart ? load_checkpoint(checkpoint_target(), options.restart) : CheckpointInfo{};
   // The rows history.h5 would keep are checked under the directory's lock, before anything
   // in dir is opened for writing.
-  const auto history_check = [&] { return restart ? restart_history_problem(info, dir) : ""; };
+  const auto history_check = [&] {
+    if (!restart) return std::string();
+    const std::string history = restart_history_problem(info, dir);
+    return history.empty() ? restart_fields_problem(dir, domain_->n_global) : history;
+  };
   output_lock_ = std::make_unique<OutputLock>(
       prepare_output_dir(comm_, scene_, dir, options.overwrite, restart, history_check));
   mon.open_writers(dir, restart);
@@ -48,6 +53,23 @@ void Solver::open_outputs(RunMonitor& mon, const RunOptions& options) {
   }
   mon.set_checkpoints(
       std::make_unique<CheckpointSchedule>(checkpoint_target(), dir, mon.history(), options.quiet));
+}
+
+std::string Solver::check_restart(const std::string& dir, const std::string& checkpoint) {
+  // What open_outputs checks before it writes, in the same order, without the lock's writes.
+  const CheckpointInfo info = load_checkpoint(checkpoint_target(), checkpoint);
+  std::string problem;
+  if (rank_ == 0) {
+    problem = restart_history_problem(info, dir);
+    if (problem.empty()) problem = restart_fields_problem(dir, domain_->n_global);
+  }
+  throw_if_any<InputError>(comm_, problem);
+  char line[512];
+  std::snprintf(line, sizeof line,
+                "restart      would resume from %s (step %ld, t = %.6g s; history.h5 keeps %ld "
+                "rows, fields.h5 readable); nothing written\n",
+                info.path.c_str(), info.step, info.time, info.history_rows);
+  return line;
 }
 
 Solver::Stepping Solver::advance_monitored(RunMonitor& mon) {

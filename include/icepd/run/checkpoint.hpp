@@ -77,6 +77,10 @@ CheckpointInfo load_checkpoint(const CheckpointTarget& run, const std::string& p
 // expects ("" = they are), so a refused restart leaves history.h5 untouched.
 std::string restart_history_problem(const CheckpointInfo& info, const std::string& dir);
 
+// Rank 0, like restart_history_problem: why dir/fields.h5 cannot be continued ("" = it can):
+// not an HDF5 file, damaged (its metadata cannot be read), or /position is not (points, 3).
+std::string restart_fields_problem(const std::string& dir, long points);
+
 // Collective, after load_checkpoint: drop the history rows sampled at or after the checkpoint
 // step (the restarted run samples them again) and check the rows left match the checkpoint.
 void restart_history(MPI_Comm comm, const CheckpointInfo& info, HistoryWriter& history);

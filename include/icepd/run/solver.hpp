@@ -50,6 +50,8 @@ struct RunResult {
 // Wall time per step measured by advancing real steps (Solver::measure_steps).
 struct StepTiming {
   long steps = 0;              // timed steps, after one untimed warm-up step
+  long remaining_steps = 0;    // planned steps left when measuring began (all of them, or
+                               // those after a restart's checkpoint)
   double seconds_per_step = 0; // the slowest rank's wall time (MPI_Wtime) / steps
   std::string failure;         // non-empty: why nothing was measured (the same on every rank)
 };
@@ -76,7 +78,12 @@ public:
   // slowest rank has spent target_seconds or max_steps were taken. A guard trip or a scene of
   // 0 steps is returned as `failure`, not thrown.
   StepTiming measure_steps(double target_seconds = 0.2, long max_steps = 20);
-  // The `estimate` line: planned steps x measured time per step (rank 0 prints).
+  // `icepd check --restart`: the checks `run --restart` makes before it writes (the
+  // checkpoint against this scene, dir's history.h5 rows and fields.h5), read-only; the
+  // checkpoint is loaded, so measure_steps times the steps the restart would take. Collective;
+  // throws InputError as the run would. Returns the `restart` report line.
+  std::string check_restart(const std::string& dir, const std::string& checkpoint);
+  // The `estimate` line: steps left x measured time per step (rank 0 prints).
   void report_estimate(std::ostream& out, const StepTiming& timing) const;
   // Step to the end (scene time settings, capped by -ts_max_steps / -ts_max_time), with
   // outputs in options.output_dir (src/run/run.cpp).
