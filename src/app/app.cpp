@@ -113,8 +113,8 @@ std::string check_help() {
          kSetHelp + kStrictHelp + "  -h, --help             this text\n" +
          "  --restart FILE|latest  check the restart as run would (the checkpoint against the\n"
          "                         scene, its checksums, the output directory's history.h5 and\n"
-         "                         fields.h5), print where it would resume; estimate the steps "
-         "left\n"
+         "                         fields.h5) and say where it would resume; the estimate is\n"
+         "                         for the steps left after the checkpoint\n"
          "  -o DIR                 the output directory --restart looks in (default out/<name>)\n"
          "  --overwrite, --quiet: accepted and ignored, so a run's command line with run\n"
          "                         replaced by check checks it\n\n" +

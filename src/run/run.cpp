@@ -13,8 +13,9 @@
 #include "icepd/run/solver.hpp"
 #include "icepd/run/stability.hpp"
 
-#include <cstdio>
 #include <filesystem>
+#include <iomanip>
+#include <sstream>
 #include <system_error>
 
 namespace icepd {
@@ -64,12 +65,11 @@ std::string Solver::check_restart(const std::string& dir, const std::string& che
     if (problem.empty()) problem = restart_fields_problem(dir, domain_->n_global);
   }
   throw_if_any<InputError>(comm_, problem);
-  char line[512];
-  std::snprintf(line, sizeof line,
-                "restart      would resume from %s (step %ld, t = %.6g s; history.h5 keeps %ld "
-                "rows, fields.h5 readable); nothing written\n",
-                info.path.c_str(), info.step, info.time, info.history_rows);
-  return line;
+  std::ostringstream line; // a path of any length
+  line << std::setprecision(6) << "restart      would resume from " << info.path << " (step "
+       << info.step << ", t = " << info.time << " s; history.h5 keeps " << info.history_rows
+       << " rows, fields.h5 readable); nothing written\n";
+  return line.str();
 }
 
 Solver::Stepping Solver::advance_monitored(RunMonitor& mon) {
