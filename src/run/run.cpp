@@ -14,6 +14,8 @@
 #include "icepd/run/stability.hpp"
 
 #include <filesystem>
+#include <iomanip>
+#include <sstream>
 #include <system_error>
 
 namespace icepd {
@@ -37,7 +39,11 @@ void Solver::open_outputs(RunMonitor& mon, const RunOptions& options) {
       restart ? load_checkpoint(checkpoint_target(), options.restart) : CheckpointInfo{};
   // The rows history.h5 would keep are checked under the directory's lock, before anything
   // in dir is opened for writing.
-  const auto history_check = [&] { return restart ? restart_history_problem(info, dir) : ""; };
+  const auto history_check = [&] {
+    if (!restart) return std::string();
+    const std::string history = restart_history_problem(info, dir);
+    return history.empty() ? restart_fields_problem(dir, domain_->n_global) : history;
+  };
   output_lock_ = std::make_unique<OutputLock>(
       prepare_output_dir(comm_, scene_, dir, options.overwrite, restart, history_check));
   mon.open_writers(dir, restart);
@@ -48,6 +54,22 @@ void Solver::open_outputs(RunMonitor& mon, const RunOptions& options) {
   }
   mon.set_checkpoints(
       std::make_unique<CheckpointSchedule>(checkpoint_target(), dir, mon.history(), options.quiet));
+}
+
+std::string Solver::check_restart(const std::string& dir, const std::string& checkpoint) {
+  // What open_outputs checks before it writes, in the same order, without the lock's writes.
+  const CheckpointInfo info = load_checkpoint(checkpoint_target(), checkpoint);
+  std::string problem;
+  if (rank_ == 0) {
+    problem = restart_history_problem(info, dir);
+    if (problem.empty()) problem = restart_fields_problem(dir, domain_->n_global);
+  }
+  throw_if_any<InputError>(comm_, problem);
+  std::ostringstream line; // a path of any length
+  line << std::setprecision(6) << "restart      would resume from " << info.path << " (step "
+       << info.step << ", t = " << info.time << " s; history.h5 keeps " << info.history_rows
+       << " rows, fields.h5 readable); nothing written\n";
+  return line.str();
 }
 
 Solver::Stepping Solver::advance_monitored(RunMonitor& mon) {
