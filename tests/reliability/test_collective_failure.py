@@ -31,18 +31,9 @@ def datasets(path):
     return out
 
 
-class CollectiveFailureTest(unittest.TestCase):
-    @classmethod
-    def setUpClass(cls):
-        cls.tmp = tempfile.mkdtemp(prefix="icepd-collective-")
-        cls.ref = os.path.join(cls.tmp, "reference")
-        r = ir.icepd(["run", SCENE, "-o", cls.ref, "--quiet"], ranks=2, timeout=600)
-        if r.returncode != 0:
-            raise RuntimeError("reference run failed:\n" + r.stdout + r.stderr)
-
-    @classmethod
-    def tearDownClass(cls):
-        shutil.rmtree(cls.tmp, ignore_errors=True)
+class CollectiveFailureTest(ir.ReferenceRunTest):
+    SCENE = SCENE
+    PREFIX = "icepd-collective-"
 
     def failing_run(self, out, env=None, args=(), ranks=2, want_rc=1):
         """Runs icepd, returns (text, seconds); checks the failure contract."""

@@ -3,7 +3,6 @@ damaged history.h5 or fields.h5 in the directory of a restart is refused with on
 the file, before anything in the directory is written (docs/reliability.md, "Restart")."""
 import os
 import shutil
-import tempfile
 import unittest
 
 import h5py
@@ -26,23 +25,9 @@ def truncate_half(path):
         f.truncate(os.path.getsize(path) // 2)
 
 
-class RestartChecksTest(unittest.TestCase):
-    @classmethod
-    def setUpClass(cls):
-        cls.tmp = tempfile.mkdtemp(prefix="icepd-restart-checks-")
-        cls.ref = os.path.join(cls.tmp, "reference")
-        r = ir.icepd(["run", SCENE, "-o", cls.ref, "--quiet"], ranks=2, timeout=600)
-        if r.returncode != 0:
-            raise RuntimeError("reference run failed:\n" + r.stdout + r.stderr)
-
-    @classmethod
-    def tearDownClass(cls):
-        shutil.rmtree(cls.tmp, ignore_errors=True)
-
-    def copy_of_reference(self, name):
-        out = os.path.join(self.tmp, name)
-        shutil.copytree(self.ref, out)
-        return out
+class RestartChecksTest(ir.ReferenceRunTest):
+    SCENE = SCENE
+    PREFIX = "icepd-restart-checks-"
 
     def refused(self, args, ranks, rc=2):
         """icepd ARGS on `ranks`: exit rc, exactly one error line, no HDF5 error stack, no

@@ -6,7 +6,6 @@ import os
 import shutil
 import socket
 import tempfile
-import time
 import unittest
 
 import h5py
@@ -18,23 +17,9 @@ SCENE = ir.scene_path("tests", "reliability", "scenes", "pmb-pull.yaml")  # 300 
 CASE_TIMEOUT = 120
 
 
-class RunDirectoryTest(unittest.TestCase):
-    @classmethod
-    def setUpClass(cls):
-        cls.tmp = tempfile.mkdtemp(prefix="icepd-rundir-")
-        cls.ref = os.path.join(cls.tmp, "reference")
-        r = ir.icepd(["run", SCENE, "-o", cls.ref, "--quiet"], ranks=2, timeout=600)
-        if r.returncode != 0:
-            raise RuntimeError("reference run failed:\n" + r.stdout + r.stderr)
-
-    @classmethod
-    def tearDownClass(cls):
-        shutil.rmtree(cls.tmp, ignore_errors=True)
-
-    def copy_of_reference(self, name):
-        out = os.path.join(self.tmp, name)
-        shutil.copytree(self.ref, out)
-        return out
+class RunDirectoryTest(ir.ReferenceRunTest):
+    SCENE = SCENE
+    PREFIX = "icepd-rundir-"
 
     def refused(self, args, ranks=2, rc=2):
         """Runs icepd ARGS; checks: exit rc, one error line; returns that line."""

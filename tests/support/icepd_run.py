@@ -17,6 +17,7 @@ import subprocess
 import tempfile
 import threading
 import time
+import unittest
 
 import h5py
 import numpy as np
@@ -225,3 +226,28 @@ def error_lines(text):
 
 def tempdir(prefix="icepd-test-"):
     return tempfile.TemporaryDirectory(prefix=prefix)
+
+
+class ReferenceRunTest(unittest.TestCase):
+    """A test class whose tests start from one finished run: SCENE is run once on 2 ranks into
+    `cls.ref` (under a temporary `cls.tmp`, prefix PREFIX) before the tests, and each test
+    takes its own copy with copy_of_reference(name)."""
+    SCENE = None
+    PREFIX = "icepd-test-"
+
+    @classmethod
+    def setUpClass(cls):
+        cls.tmp = tempfile.mkdtemp(prefix=cls.PREFIX)
+        cls.ref = os.path.join(cls.tmp, "reference")
+        r = icepd(["run", cls.SCENE, "-o", cls.ref, "--quiet"], ranks=2, timeout=600)
+        if r.returncode != 0:
+            raise RuntimeError("reference run failed:\n" + r.stdout + r.stderr)
+
+    @classmethod
+    def tearDownClass(cls):
+        shutil.rmtree(cls.tmp, ignore_errors=True)
+
+    def copy_of_reference(self, name):
+        out = os.path.join(self.tmp, name)
+        shutil.copytree(self.ref, out)
+        return out
