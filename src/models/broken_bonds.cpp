@@ -90,7 +90,7 @@ void BrokenBondCompressionTerm::add_forces(ForceInput& in) {
             ((v[3 * j] - v[3 * i]) * y[0] + (v[3 * j + 1] - v[3 * i + 1]) * y[1] +
              (v[3 * j + 2] - v[3 * i + 2]) * y[2]) /
             dist;
-        const double eta_per_vi = damping_ * volume[j] / std::sqrt(len * (volume[i] + volume[j]));
+        const double eta_per_vi = dashpot_per_volume(volume[i], volume[j], len);
         const double td = eta_per_vi * opening / dist;
         for (int a = 0; a < 3; ++a) fd[a] += td * y[a];
       }
@@ -134,7 +134,7 @@ double BrokenBondCompressionTerm::stable_dt() const {
     for (long b = d_.bond_offset[i]; b < d_.bond_offset[i + 1]; ++b) {
       const std::int32_t j = d_.bond_neighbor[b];
       const double len = d_.bond_length(b);
-      eta += damping_ * volume[j] / std::sqrt(len * (volume[i] + volume[j]));
+      eta += dashpot_per_volume(volume[i], volume[j], len);
       k += c_ * volume[j] / len;
     }
     if (!(k > 0.0)) continue;

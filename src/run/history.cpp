@@ -83,7 +83,7 @@ HistoryWriter::Columns history_columns(const TermColumns& terms,
              {"damaged_fraction", "1"},
              {"external_work", "J"},
              {"dissipated_energy", "J"},
-             {"energy_balance_error", "J"}};
+             {"energy_balance_error", "1"}};
   for (const std::string& n : terms.energy_names()) c.units[n] = "J";
   for (const std::string& n : terms.other_names()) c.units[n] = "1";
   for (const std::string& b : rigid_bodies) {

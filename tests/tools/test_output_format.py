@@ -63,6 +63,7 @@ class OutputFormat(unittest.TestCase):
         self.assertEqual(self.history["force/pile"][2], "N")
         self.assertEqual(self.history["pile_position/pile"][2], "m")
         self.assertEqual(self.history["kinetic_energy"][2], "J")
+        self.assertEqual(self.history["energy_balance_error"][2], "1")  # relative, not J
         self.assertEqual(self.fields["step_00000100/velocity"][2], "m/s")
         self.assertEqual(self.fields["position"][2], "m")
 

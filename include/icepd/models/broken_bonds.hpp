@@ -22,6 +22,7 @@
 #include "icepd/domain/ghost_field.hpp"
 #include "icepd/models/forces.hpp"
 
+#include <cmath>
 #include <cstdint>
 #include <memory>
 #include <vector>
@@ -56,7 +57,10 @@ private:
   std::vector<std::uint8_t> seen_broken_;
   double dissipated_ = 0.0; // J, this rank: minus the energy of bonds that broke compressed,
                             // plus the dashpots' work (integrated over evaluation times)
-  // Dashpot (restitution < 1): eta / V_i = damping_ V_j / sqrt(|xi| (V_i + V_j)).
+  // Dashpot (restitution < 1) of the pair (i, j) with reference length len, per V_i: eta / V_i.
+  double dashpot_per_volume(double vi, double vj, double len) const {
+    return damping_ * vj / std::sqrt(len * (vi + vj));
+  }
   double restitution_ = 1.0, zeta_ = 0.0, damping_ = 0.0;
   std::unique_ptr<GhostField> velocity_; // owned + ghost v, only when damped
   bool have_last_ = false;
